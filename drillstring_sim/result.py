@@ -1,0 +1,71 @@
+"""Results as data: what an offline run returns and what a recorded bag reads back as.
+
+Metrics (``drillstring_sim.metrics``) and figures (``drillstring_sim.plotting``)
+take a :class:`SimResult`, so they apply equally to an offline run and to a
+bag recorded from the live rig.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Mode codes stored in :attr:`SimResult.mode`.
+STICK, SLIP_POS, SLIP_NEG = 0, 1, -1
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Time histories on the publish grid.
+
+    Attributes
+    ----------
+    t : (n,) float array, s
+        Sample times (exact multiples of the publish period for offline runs).
+    position : (n, N) float array, rad
+        Disk angles, table first, bit last.
+    velocity : (n, N) float array, rad/s
+        Disk angular velocities.
+    table_torque : (n,) float array, N·m
+        Drive torque applied to the table at ``t`` (the command).
+    bit_torque : (n,) float array, N·m
+        Rock-bit torque ``T_b`` acting on the bit at ``t``.
+    wob : (n,) float array, N
+        Weight on bit in force at ``t``.
+    mode : (n,) int8 array
+        Bit mode at ``t``: ``STICK`` (0), ``SLIP_POS`` (1), ``SLIP_NEG`` (-1); all
+        ``SLIP_POS``-or-``SLIP_NEG`` guesses from speed when read back from a bag.
+    disk_names : tuple of str
+        Joint names, e.g. ``("rotary_table", "drill_pipe", "drill_collar", "bit")``.
+    vd : float or None, rad/s
+        Desired speed of the controller, if one ran (for steady-state error).
+    meta : dict
+        Free-form description (scenario name, step sizes, counters).
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    table_torque: np.ndarray
+    bit_torque: np.ndarray
+    wob: np.ndarray
+    mode: np.ndarray
+    disk_names: tuple[str, ...]
+    vd: float | None = None
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def table_speed(self) -> np.ndarray:
+        """Rotary-table angular velocity, rad/s."""
+        return self.velocity[:, 0]
+
+    @property
+    def bit_speed(self) -> np.ndarray:
+        """Bit angular velocity, rad/s."""
+        return self.velocity[:, -1]
+
+    @property
+    def twist(self) -> np.ndarray:
+        """Bit minus table angle ``φb − φt``, rad (the paper's phase-plane abscissa)."""
+        return self.position[:, -1] - self.position[:, 0]
