@@ -11,8 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: Mode codes stored in :attr:`SimResult.mode`.
-STICK, SLIP_POS, SLIP_NEG = 0, 1, -1
+from drillstring_sim.physics.model import SLIP_NEG, SLIP_POS, STICK
+
+__all__ = ["SLIP_NEG", "SLIP_POS", "STICK", "SimResult"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,10 @@ class SimResult:
         Desired speed of the controller, if one ran (for steady-state error).
     meta : dict
         Free-form description (scenario name, step sizes, counters).
+    drive_torque : (n,) float array or None, N·m
+        Torque the drive was applying just before ``t`` (``joint_states`` effort of the
+        table). Equals ``table_torque`` under continuous control; under sampled control
+        it is the previous sample's command. None: same as ``table_torque``.
     """
 
     t: np.ndarray
@@ -54,6 +59,7 @@ class SimResult:
     disk_names: tuple[str, ...]
     vd: float | None = None
     meta: dict = field(default_factory=dict)
+    drive_torque: np.ndarray | None = None
 
     @property
     def table_speed(self) -> np.ndarray:

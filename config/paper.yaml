@@ -1,0 +1,1 @@
+../drillstring_sim/paper_params.yaml

@@ -1,0 +1,86 @@
+"""The paper's PD law (Lin & Liu, eq. 3), switched on at ``t_on``.
+
+``u = k1 (φt − φb) + k2 (vd − ωt) + k3 (vd − ωb)`` for ``t >= t_on``, else the
+constant ``u0``. k1 acts on the string twist, k2 and k3 on the table and bit
+speed errors. There is no integral action, so the bit settles below ``vd``
+(5.26 rad/s for vd = 6 at 30 kN; ``drillstring_sim.steady_state``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from drillstring_control.base import Controller, Measurement, check_limit, saturate
+from drillstring_sim.errors import ParameterError
+from drillstring_sim.physics._checks import finite, non_negative
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Gains of eq. 3.
+
+    Attributes
+    ----------
+    k1 : float, N·m/rad     twist gain
+    k2 : float, N·m·s/rad   table-speed error gain
+    k3 : float, N·m·s/rad   bit-speed error gain
+    """
+
+    k1: float = 500.0
+    k2: float = 300.0
+    k3: float = 200.0
+
+    def __post_init__(self) -> None:
+        for key in ("k1", "k2", "k3"):
+            object.__setattr__(self, key, non_negative(key, getattr(self, key)))
+
+
+@dataclass(frozen=True)
+class PDController(Controller):
+    """Eq. 3 with the open-loop torque ``u0`` before ``t_on``.
+
+    Attributes
+    ----------
+    gains : PDGains
+    vd : float, rad/s
+        Desired speed Φ̇d.
+    u0 : float, N·m
+        Table torque before the law is switched on.
+    t_on : float, s
+        Switch-on time; ``math.inf`` keeps the law off (open loop).
+    torque_limit : float or None, N·m
+        Symmetric saturation of the output; None (default, as in the paper) = none.
+    """
+
+    gains: PDGains = field(default_factory=PDGains)
+    vd: float = 6.0
+    u0: float = 3450.0
+    t_on: float = 0.0
+    torque_limit: float | None = None
+    name = "pd"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gains, PDGains):
+            raise ParameterError(f"gains = {self.gains!r}: must be a PDGains")
+        object.__setattr__(self, "vd", finite("vd", self.vd))
+        object.__setattr__(self, "u0", finite("u0", self.u0))
+        if isinstance(self.t_on, bool) or not isinstance(self.t_on, (int, float)) or math.isnan(
+            self.t_on
+        ):
+            raise ParameterError(f"t_on = {self.t_on!r}: must be a number of seconds (inf = never)")
+        object.__setattr__(self, "t_on", float(self.t_on))
+        object.__setattr__(self, "torque_limit", check_limit(self.torque_limit))
+
+    def law(self, m: Measurement) -> float:
+        """Eq. 3 alone (no switch, no saturation), N·m."""
+        g = self.gains
+        return (
+            g.k1 * (m.table_angle - m.bit_angle)
+            + g.k2 * (self.vd - m.table_speed)
+            + g.k3 * (self.vd - m.bit_speed)
+        )
+
+    def command(self, t: float, m: Measurement) -> float:
+        u = self.law(m) if t >= self.t_on else self.u0
+        return saturate(u, self.torque_limit)

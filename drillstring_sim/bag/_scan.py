@@ -1,0 +1,167 @@
+"""Sequential, truncation-tolerant MCAP scanning (no summary or footer needed).
+
+A recorder killed with SIGKILL leaves an MCAP file without summary and footer, usually ending in
+the middle of a record. ``mcap``'s readers either need the footer (``SeekingReader``) or raise
+on the short read (``StreamReader``), so this module frames the records itself: it reads each
+record's opcode and length, stops at the first record that does not fit in the file, and parses
+complete records with ``mcap.records`` (chunks decompressed and CRC-checked by
+``mcap.stream_reader.breakup_chunk``). A chunk whose CRC fails is skipped and counted, never
+half-used.
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import IO
+
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Header, Message, Schema
+from mcap.stream_reader import CRCValidationError, breakup_chunk
+
+from drillstring_sim.errors import BagError
+
+MAGIC = b"\x89MCAP0\r\n"
+_RECORD_HEAD = struct.Struct("<BQ")
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One complete record: opcode and the byte range of its body."""
+
+    opcode: int
+    offset: int
+    length: int
+
+
+@dataclass
+class Layout:
+    """Record framing of a file, up to the end of its data section or its last whole record.
+
+    Attributes
+    ----------
+    header : mcap.records.Header
+    frames : list of Frame
+        Complete records after the header, in file order, up to (excluding) DataEnd.
+    data_complete : bool
+        Whether the DataEnd record was reached (the data section is whole).
+    data_end : int, bytes
+        Offset just past the last complete data-section record.
+    dropped_bytes : int, bytes
+        Bytes after ``data_end`` that do not form a complete record (0 if data_complete).
+    """
+
+    header: Header
+    frames: list[Frame]
+    data_complete: bool
+    data_end: int
+    dropped_bytes: int
+
+
+@dataclass
+class ScanCounts:
+    """What a scan could not use."""
+
+    bad_chunks: int = 0
+    orphan_messages: int = 0
+    errors: list[str] = field(default_factory=list)
+
+
+def read_header(f: IO[bytes], path: object) -> tuple[Header, int]:
+    """Check the magic and parse the Header record; return it and the offset after it.
+
+    Raises
+    ------
+    BagError
+        If the file is not MCAP, or ends inside the header.
+    """
+    f.seek(0)
+    magic = f.read(len(MAGIC))
+    if magic != MAGIC:
+        raise BagError(f"{path} is not an MCAP file (no MCAP magic at its start)")
+    head = f.read(_RECORD_HEAD.size)
+    if len(head) < _RECORD_HEAD.size:
+        raise BagError(f"{path} ends inside the MCAP header: nothing to read or recover")
+    opcode, length = _RECORD_HEAD.unpack(head)
+    if opcode != Opcode.HEADER:
+        raise BagError(f"{path}: first MCAP record has opcode {opcode:#04x}, expected a Header")
+    body = f.read(length)
+    if len(body) < length:
+        raise BagError(f"{path} ends inside the MCAP header: nothing to read or recover")
+    try:
+        header = Header.read(ReadDataStream(io.BytesIO(body)))
+    except (McapError, struct.error, UnicodeDecodeError) as exc:
+        raise BagError(f"{path}: malformed MCAP header ({exc})") from None
+    return header, len(MAGIC) + _RECORD_HEAD.size + length
+
+
+def read_layout(f: IO[bytes], path: object) -> Layout:
+    """Frame every complete record from the header to DataEnd or the truncation point."""
+    header, pos = read_header(f, path)
+    size = f.seek(0, io.SEEK_END)
+    frames: list[Frame] = []
+    while True:
+        f.seek(pos)
+        head = f.read(_RECORD_HEAD.size)
+        if len(head) < _RECORD_HEAD.size:
+            return Layout(header, frames, False, pos, size - pos)
+        opcode, length = _RECORD_HEAD.unpack(head)
+        body_start = pos + _RECORD_HEAD.size
+        if length > size - body_start:
+            return Layout(header, frames, False, pos, size - pos)
+        if opcode in (Opcode.DATA_END, Opcode.FOOTER):
+            return Layout(header, frames, True, pos, 0)
+        frames.append(Frame(opcode, body_start, length))
+        pos = body_start + length
+
+
+def iter_records(
+    f: IO[bytes], layout: Layout, counts: ScanCounts
+) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """Yield ``(schema, channel, message)`` in file order from the framed records."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+
+    def handle(record: object) -> Iterator[tuple[Schema | None, Channel, Message]]:
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message):
+            channel = channels.get(record.channel_id)
+            if channel is None:
+                counts.orphan_messages += 1
+                return
+            yield schemas.get(channel.schema_id), channel, record
+
+    for frame in layout.frames:
+        if frame.opcode not in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE, Opcode.CHUNK):
+            continue  # indexes, attachments, metadata: not needed to recover messages
+        f.seek(frame.offset)
+        stream = ReadDataStream(io.BytesIO(f.read(frame.length)))
+        try:
+            if frame.opcode == Opcode.SCHEMA:
+                records: list[object] = [Schema.read(stream)]
+            elif frame.opcode == Opcode.CHANNEL:
+                records = [Channel.read(stream)]
+            elif frame.opcode == Opcode.MESSAGE:
+                records = [Message.read(stream, frame.length)]
+            else:
+                records = breakup_chunk(Chunk.read(stream), validate_crc=True)
+        except (CRCValidationError, McapError, struct.error, UnicodeDecodeError, ValueError,
+                RuntimeError, KeyError) as exc:
+            # zstandard raises ZstdError (a ValueError subclass? no: its own), lz4 RuntimeError;
+            # a corrupt chunk is dropped whole so no message of it is half-trusted.
+            counts.bad_chunks += 1
+            counts.errors.append(f"record at byte {frame.offset}: {exc}")
+            continue
+        except Exception as exc:  # noqa: BLE001 - decompressor-specific error classes
+            counts.bad_chunks += 1
+            counts.errors.append(f"record at byte {frame.offset}: {exc}")
+            continue
+        for record in records:
+            yield from handle(record)

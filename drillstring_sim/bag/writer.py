@@ -1,0 +1,493 @@
+"""Write rosbag2-compatible MCAP files (profile ``ros2``) from CDR bytes and caller-supplied times.
+
+The writer never reads a clock for message times: ``log_time_ns`` and ``publish_time_ns`` are
+arguments (sim time on the rig). The only clock it reads is a monotonic wall clock that paces
+how often a chunk is forced out to the operating system (``flush_interval_s``), so that a live
+recording killed with SIGKILL is readable up to the last flushed chunk
+(:func:`drillstring_sim.bag.reader.open_bag` recovers such files).
+
+Two ways to write a file:
+
+``atomic=True`` (default)
+    Data goes to a hidden temporary file in the target's directory, which is fsync'ed and
+    renamed over the target on a successful :meth:`BagWriter.close`. An exception inside the
+    ``with`` block removes the temporary file and leaves the target untouched. Use it for
+    offline runs, exports and repairs: there is never a half-written file under the final name.
+``atomic=False``
+    Data goes to the target path directly, so a live recording is visible (and recoverable)
+    while it runs. An exception inside the ``with`` block still finishes the file (summary,
+    footer), then propagates: what was recorded stays readable by every MCAP reader.
+
+The file layout follows ``shared/design/ros2_interop.md``: schema ``pkg/msg/Type`` with encoding
+``ros2msg`` and the full msgdef text, channels with message encoding ``cdr`` and metadata
+``offered_qos_profiles`` and ``topic_type_hash``, chunked (zstd by default) with message
+indexes, chunk indexes, statistics and summary offsets, chunk and data-section CRCs. No
+``rosbag2`` metadata record is written: it is optional, and Jazzy's reader throws on an
+incomplete one, while the statistics already give it counts and times.
+"""
+
+from __future__ import annotations
+
+import operator
+import os
+import re
+import secrets
+import time
+from collections.abc import Callable, Iterable, Mapping
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Literal
+
+from mcap.writer import CompressionType, IndexType, Writer
+
+from drillstring_sim.bag.qos_yaml import dump_offered_qos
+from drillstring_sim.errors import BagError, ParameterError, UnknownNameError
+from drillstring_sim.ros.qos import QosProfile
+from drillstring_sim.ros.typesupport import msgdef, schema_name, type_hash
+
+Compression = Literal["zstd", "lz4", "none"]
+
+_COMPRESSION = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+    "none": CompressionType.NONE,
+}
+#: Fully qualified ROS 2 topic name: ``/token(/token)*``, tokens not starting with a digit.
+_TOPIC_RE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)+$")
+#: Classic CDR (XCDR1) encapsulation ids: big and little endian. Jazzy RMWs speak only these.
+_CDR_HEADERS = (b"\x00\x00", b"\x00\x01")
+_U64 = 2**64
+
+
+def _library() -> str:
+    def ver(dist: str) -> str:
+        try:
+            return version(dist)
+        except PackageNotFoundError:
+            return "unknown"
+
+    return f"drillstring-rig/{ver('drillstring-rig')} mcap-python/{ver('mcap')}"
+
+
+#: MCAP header ``library`` field.
+LIBRARY = _library()
+
+
+class BagWriter:
+    """Write a rosbag2-compatible MCAP file; use as a context manager.
+
+    Parameters
+    ----------
+    target : str, os.PathLike or binary stream
+        Output file path, or a writable binary stream (e.g. ``io.BytesIO``), which the
+        writer flushes but never closes.
+    compression : {"zstd", "lz4", "none"}
+        Chunk compression.
+    chunk_size : int, bytes
+        A chunk is closed once its uncompressed records exceed this size.
+    flush_interval_s : float or None, s of wall time
+        Close the current chunk and flush it to the OS when this much monotonic wall time has
+        passed since the last flush (checked in :meth:`write` and :meth:`maybe_flush`).
+        ``0`` flushes after every message; ``None`` flushes only by ``chunk_size``. No fsync.
+    atomic : bool
+        Path targets only: write to a temporary file and rename on success (see module doc).
+    clock : callable returning float, s
+        Monotonic wall clock used for flush pacing only; injectable for tests.
+
+    Raises
+    ------
+    BagError
+        If the file cannot be created (missing directory, permission, read-only file system),
+        naming the path and the OS reason.
+    ParameterError
+        On an unknown compression, a non-positive ``chunk_size`` or a negative interval.
+
+    Examples
+    --------
+    >>> import io, struct
+    >>> from drillstring_sim.ros.qos import LATCHED
+    >>> buf = io.BytesIO()
+    >>> with BagWriter(buf) as bag:
+    ...     _ = bag.add_topic("/drillstring/wob", "std_msgs/msg/Float64", LATCHED)
+    ...     cdr = b"\\x00\\x01\\x00\\x00" + struct.pack("<d", 5.0e4)  # Float64 50 kN
+    ...     bag.write("/drillstring/wob", cdr, log_time_ns=2_000_000_000)
+    >>> bag.message_count
+    1
+    """
+
+    def __init__(
+        self,
+        target: str | os.PathLike[str] | IO[bytes],
+        *,
+        compression: Compression = "zstd",
+        chunk_size: int = 1024 * 1024,
+        flush_interval_s: float | None = 1.0,
+        atomic: bool = True,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if compression not in _COMPRESSION:
+            raise ParameterError(
+                f"compression {compression!r}: must be one of {', '.join(_COMPRESSION)}"
+            )
+        if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+            raise ParameterError(f"chunk_size {chunk_size!r}: must be an integer >= 1 (bytes)")
+        if flush_interval_s is not None and not flush_interval_s >= 0:
+            raise ParameterError(
+                f"flush_interval_s {flush_interval_s!r}: must be >= 0 s or None"
+            )
+        self._flush_interval = flush_interval_s
+        self._clock = clock
+        self._path: Path | None = None
+        self._tmp: Path | None = None
+        self._owns_stream = False
+        if isinstance(target, (str, os.PathLike)):
+            self._path = Path(target)
+            self._stream = self._open_file(self._path, atomic)
+            self._owns_stream = True
+        elif callable(getattr(target, "write", None)):
+            self._stream = target
+        else:
+            raise ParameterError(f"target {target!r}: must be a path or a writable binary stream")
+        self._schemas: dict[tuple[str, str, bytes], int] = {}
+        self._channels: dict[str, tuple[int, str, str, Mapping[str, str]]] = {}
+        self._count = 0
+        self._pending = 0
+        self._closed = False
+        self._last_flush = clock()
+        try:
+            self._mcap = Writer(
+                self._stream,
+                chunk_size=chunk_size,
+                compression=_COMPRESSION[compression],
+                index_types=IndexType.ALL,
+                repeat_channels=True,
+                repeat_schemas=True,
+                use_chunking=True,
+                use_statistics=True,
+                use_summary_offsets=True,
+                enable_crcs=True,
+                enable_data_crcs=True,
+            )
+            self._mcap.start(profile="ros2", library=LIBRARY)
+            self._stream.flush()  # the header is on disk before the first message
+        except OSError as exc:
+            self._discard()
+            raise self._error("write", exc) from exc
+        except BaseException:
+            self._discard()  # e.g. a compression library missing: leave no temporary file
+            raise
+
+    # -- public API -------------------------------------------------------------------------
+
+    @property
+    def path(self) -> Path | None:
+        """The final path (``None`` for a stream target)."""
+        return self._path
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return self._count
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` has run (or the write was abandoned)."""
+        return self._closed
+
+    def add_topic(
+        self, topic: str, type_name: str, qos: QosProfile | Iterable[QosProfile]
+    ) -> int:
+        """Register a topic: its schema (once per type) and a channel with rosbag2 metadata.
+
+        Parameters
+        ----------
+        topic : str
+            Fully qualified ROS name, e.g. ``/drillstring/joint_states``.
+        type_name : str
+            ``pkg/msg/Type`` of a known Jazzy message type.
+        qos : QosProfile or iterable of QosProfile
+            The profile(s) the topic's publisher(s) offer.
+
+        Returns
+        -------
+        int
+            MCAP channel id. Registering the same topic again with the same type and QoS
+            returns the same id.
+
+        Raises
+        ------
+        ParameterError
+            If ``topic`` is not a fully qualified ROS name or ``qos`` holds a non-profile.
+        UnknownNameError
+            If ``type_name`` is not a known message type.
+        BagError
+            If the topic is already registered with another type or QoS, or on an I/O error.
+        """
+        if not isinstance(topic, str) or not _TOPIC_RE.match(topic) or "__" in topic:
+            raise ParameterError(
+                f"topic {topic!r}: must be a fully qualified ROS name like '/ns/name'"
+            )
+        profiles = [qos] if isinstance(qos, QosProfile) else list(qos)
+        for p in profiles:
+            if not isinstance(p, QosProfile):
+                raise ParameterError(f"qos {p!r} for {topic}: must be a QosProfile")
+        metadata = {
+            "offered_qos_profiles": dump_offered_qos(profiles),
+            "topic_type_hash": type_hash(type_name),
+        }
+        return self._register(
+            topic,
+            schema_name(type_name),
+            "ros2msg",
+            msgdef(type_name).encode(),
+            metadata,
+        )
+
+    def write(
+        self,
+        topic: str,
+        data: bytes | bytearray | memoryview,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
+        *,
+        sequence: int = 0,
+    ) -> None:
+        """Append one message.
+
+        Parameters
+        ----------
+        topic : str
+            A topic registered with :meth:`add_topic`.
+        data : bytes-like
+            Serialized message: classic CDR including its 4-byte encapsulation header.
+        log_time_ns : int, ns
+            Receive time (sim time); ``ros2 bag play`` paces by it.
+        publish_time_ns : int or None, ns
+            Publish time; defaults to ``log_time_ns``.
+        sequence : int
+            Publisher sequence number, 0 if unknown.
+
+        Raises
+        ------
+        UnknownNameError
+            If the topic was not registered.
+        ParameterError
+            If the data is not classic CDR or a time is not an integer in [0, 2**64).
+        BagError
+            If the writer is closed, or on an I/O error (e.g. disk full).
+        """
+        self._check_open()
+        try:
+            channel_id = self._channels[topic][0]
+        except (KeyError, TypeError):
+            raise UnknownNameError(
+                f"topic {topic!r} is not registered in this bag; call add_topic first"
+            ) from None
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            raise ParameterError(f"data for {topic}: must be bytes, got {type(data).__name__}")
+        header = bytes(data[:2])
+        if len(data) < 4 or header not in _CDR_HEADERS:
+            raise ParameterError(
+                f"data for {topic}: must start with a classic CDR header (00 00 or 00 01 ..), "
+                f"got {bytes(data[:4]).hex(' ') or 'nothing'}"
+            )
+        log_time = _time(log_time_ns, "log_time_ns")
+        publish_time = log_time if publish_time_ns is None else _time(
+            publish_time_ns, "publish_time_ns"
+        )
+        seq = _uint(sequence, "sequence", 2**32)
+        try:
+            self._mcap.add_message(channel_id, log_time, bytes(data), publish_time, seq)
+            self._count += 1
+            self._pending += 1
+            self.maybe_flush()
+        except OSError as exc:
+            raise self._fail("write", exc) from exc
+
+    def maybe_flush(self) -> bool:
+        """Flush if ``flush_interval_s`` of wall time has passed since the last flush.
+
+        A live recorder calls this from its timer, so that a quiet topic's last messages do
+        not wait in memory for the next write.
+
+        Returns
+        -------
+        bool
+            Whether a flush happened.
+        """
+        if self._flush_interval is None or self._pending == 0 or self._closed:
+            return False
+        if self._clock() - self._last_flush < self._flush_interval:
+            return False
+        self.flush()
+        return True
+
+    def flush(self) -> None:
+        """Close the chunk in progress and hand everything written so far to the OS.
+
+        No fsync: this survives the process being killed, not the machine losing power.
+        """
+        self._check_open()
+        try:
+            self._mcap.flush()  # public API: finalises the open chunk, flushes the stream
+        except OSError as exc:
+            raise self._fail("write", exc) from exc
+        self._pending = 0
+        self._last_flush = self._clock()
+
+    def close(self) -> None:
+        """Write the summary and footer; for an atomic path, fsync and rename into place.
+
+        Idempotent. Raises :class:`BagError` on an I/O error, after removing the temporary
+        file of an atomic write.
+        """
+        if self._closed:
+            return
+        try:
+            self._mcap.finish()
+            self._stream.flush()
+            if self._owns_stream:
+                # One fsync at close so the rename never exposes a file whose data is not on
+                # disk yet; the periodic flushes stay fsync-free.
+                os.fsync(self._stream.fileno())
+                self._stream.close()
+            if self._tmp is not None and self._path is not None:
+                os.replace(self._tmp, self._path)
+                self._tmp = None
+        except OSError as exc:
+            raise self._fail("write", exc) from exc
+        self._closed = True
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc_type is None:
+            self.close()
+        elif self._tmp is not None:
+            self._discard()
+        elif not self._closed:
+            # Non-atomic: keep what was recorded readable; the original exception wins.
+            try:
+                self.close()
+            except Exception:  # noqa: BLE001 - already propagating the first error
+                self._discard()
+
+    def __repr__(self) -> str:
+        where = self._path if self._path is not None else type(self._stream).__name__
+        state = "closed" if self._closed else "open"
+        return f"<BagWriter {where} {state}, {len(self._channels)} topics, {self._count} msgs>"
+
+    # -- package-internal ----------------------------------------------------------------
+
+    def _register(
+        self,
+        topic: str,
+        schema: str,
+        schema_encoding: str,
+        schema_data: bytes,
+        metadata: Mapping[str, str],
+        message_encoding: str = "cdr",
+    ) -> int:
+        """Register a schema (deduplicated) and a channel; used by :meth:`add_topic` and repair."""
+        self._check_open()
+        if message_encoding != "cdr":
+            raise BagError(
+                f"topic {topic}: message encoding {message_encoding!r}; rosbag2 needs every "
+                "channel in one serialization format, 'cdr'"
+            )
+        known = self._channels.get(topic)
+        if known is not None:
+            if known[1:] == (schema, message_encoding, dict(metadata)):
+                return known[0]
+            raise BagError(
+                f"topic {topic} is already registered with type {known[1]} and other QoS or "
+                f"hash; cannot register it again as {schema}"
+            )
+        key = (schema, schema_encoding, schema_data)
+        try:
+            schema_id = self._schemas.get(key)
+            if schema_id is None:
+                schema_id = self._mcap.register_schema(schema, schema_encoding, schema_data)
+                self._schemas[key] = schema_id
+            channel_id = self._mcap.register_channel(
+                topic, message_encoding, schema_id, dict(metadata)
+            )
+        except OSError as exc:
+            raise self._fail("write", exc) from exc
+        self._channels[topic] = (channel_id, schema, message_encoding, dict(metadata))
+        return channel_id
+
+    # -- private ------------------------------------------------------------------------------
+
+    def _open_file(self, path: Path, atomic: bool) -> IO[bytes]:
+        if path.is_dir():
+            raise BagError(f"cannot create bag {path}: is a directory")
+        if not atomic:
+            try:
+                return open(path, "wb")  # noqa: SIM115 - closed in close()/_discard()
+            except OSError as exc:
+                raise self._error("create", exc) from exc
+        # O_EXCL with a random name, not tempfile.mkstemp: mkstemp forces mode 0600, and the
+        # renamed bag should get the usual umask-derived permissions.
+        for _ in range(16):
+            tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.part"
+            try:
+                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            except FileExistsError:
+                continue
+            except OSError as exc:
+                raise self._error("create", exc) from exc
+            self._tmp = tmp
+            return os.fdopen(fd, "wb")
+        raise BagError(f"cannot create bag {path}: no free temporary name in {path.parent}")
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise BagError(f"bag {self._path or '<stream>'} is closed")
+
+    def _error(self, action: str, exc: OSError) -> BagError:
+        reason = exc.strerror or str(exc)
+        return BagError(f"cannot {action} bag {self._path or '<stream>'}: {reason}")
+
+    def _fail(self, action: str, exc: OSError) -> BagError:
+        """An I/O error mid-write: abandon the file (atomic: remove the temp file)."""
+        err = self._error(action, exc)
+        self._discard()
+        return err
+
+    def _discard(self) -> None:
+        self._closed = True
+        if self._owns_stream:
+            try:
+                self._stream.close()
+            except OSError:
+                pass  # e.g. ENOSPC again while flushing the buffer; the file is being dropped
+        if self._tmp is not None:
+            try:
+                os.unlink(self._tmp)
+            except FileNotFoundError:
+                pass
+            self._tmp = None
+
+
+def _time(value: object, name: str) -> int:
+    return _uint(value, name, _U64, unit=" ns")
+
+
+def _uint(value: object, name: str, limit: int, unit: str = "") -> int:
+    if isinstance(value, bool):
+        raise ParameterError(f"{name} {value!r}: must be an integer{unit}")
+    try:
+        v = operator.index(value)  # accepts numpy integers, rejects floats
+    except TypeError:
+        raise ParameterError(f"{name} {value!r}: must be an integer{unit}") from None
+    if not 0 <= v < limit:
+        raise ParameterError(f"{name} {v}: must be in [0, {limit}){unit}")
+    return v

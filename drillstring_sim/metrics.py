@@ -1,0 +1,548 @@
+"""Scalar and windowed measures of a run: pure functions of a :class:`SimResult`.
+
+Nothing here does I/O, reads a clock or mutates its argument, so the same
+numbers come out of an offline run and of a bag recorded from the live rig.
+All quantities are SI (s, rad/s, N·m); times are absolute sample times of the
+result (``r.t``), not offsets from its start.
+
+Every function validates the result first (:func:`check_result`) and raises
+:class:`~drillstring_sim.errors.ParameterError` (a ``ValueError``) naming the
+offending argument when the result or an option is unusable.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+from drillstring_sim.errors import ParameterError
+from drillstring_sim.result import STICK, SimResult
+
+__all__ = [
+    "Metrics",
+    "check_result",
+    "count_stick_phases",
+    "final_speeds",
+    "peak_bit_speed",
+    "peak_torque",
+    "settling_time",
+    "severity_index",
+    "steady_state_error",
+    "stick_phases",
+    "summary",
+]
+
+# Relative / absolute tolerance on the sample period for "uniform sampling". The absolute part
+# admits nanosecond-rounded bag timestamps.
+_DT_RTOL = 1e-6
+_DT_ATOL = 2e-9
+
+
+def check_result(r: SimResult) -> None:
+    """Check that ``r`` is a usable, self-consistent result.
+
+    Parameters
+    ----------
+    r : SimResult
+        The result to check.
+
+    Raises
+    ------
+    ParameterError
+        If ``r.t`` is empty, not 1-D, not finite or not strictly increasing; if an array's length
+        differs from ``len(r.t)``; if ``velocity``/``position`` are not ``(n, N)`` with the same
+        shape and ``N == len(disk_names)``; or if ``velocity`` is not finite.
+    """
+    t = np.asarray(r.t)
+    if t.ndim != 1:
+        raise ParameterError(f"r.t must be 1-D, got shape {t.shape}")
+    n = t.shape[0]
+    if n == 0:
+        raise ParameterError("r.t is empty: a result needs at least one sample")
+    if not np.all(np.isfinite(t)):
+        raise ParameterError("r.t contains non-finite sample times")
+    if n > 1 and not np.all(np.diff(t) > 0):
+        raise ParameterError("r.t must be strictly increasing")
+    vel = np.asarray(r.velocity)
+    pos = np.asarray(r.position)
+    if vel.ndim != 2 or vel.shape[0] != n or vel.shape[1] < 1:
+        raise ParameterError(f"r.velocity must have shape ({n}, N) with N >= 1, got {vel.shape}")
+    if pos.shape != vel.shape:
+        raise ParameterError(
+            f"r.position has shape {pos.shape} but r.velocity has shape {vel.shape}"
+        )
+    if len(r.disk_names) != vel.shape[1]:
+        raise ParameterError(
+            f"r.disk_names has {len(r.disk_names)} names but r.velocity has {vel.shape[1]} columns"
+        )
+    for name in ("table_torque", "bit_torque", "wob", "mode", "drive_torque"):
+        value = getattr(r, name, None)
+        if value is None and name == "drive_torque":  # optional field
+            continue
+        a = np.asarray(value)
+        if a.shape != (n,):
+            raise ParameterError(f"r.{name} must have shape ({n},) like r.t, got {a.shape}")
+    if not np.all(np.isfinite(vel)):
+        raise ParameterError("r.velocity contains non-finite values")
+
+
+def _check_positive(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise ParameterError(f"{name} must be a positive finite number, got {value!r}")
+    return value
+
+
+def _duration(r: SimResult) -> float:
+    return float(r.t[-1] - r.t[0])
+
+
+def _check_window(name: str, window_s: float, r: SimResult) -> float:
+    window_s = _check_positive(name, window_s)
+    duration = _duration(r)
+    # A window equal to the run, up to rounding of the time grid, is allowed.
+    if window_s > duration * (1 + 1e-9) + 1e-12:
+        raise ParameterError(
+            f"{name}={window_s!r} s is longer than the run ({duration!r} s from t={r.t[0]!r})"
+        )
+    return window_s
+
+
+def _span(r: SimResult, t_from: float | None, t_to: float | None) -> slice:
+    """Index slice of the samples with ``t_from <= t <= t_to`` (None = run start / end)."""
+    t = np.asarray(r.t)
+    lo_t = float(t[0]) if t_from is None else float(t_from)
+    hi_t = float(t[-1]) if t_to is None else float(t_to)
+    for name, v in (("t_from", lo_t), ("t_to", hi_t)):
+        if math.isnan(v):
+            raise ParameterError(f"{name} must not be NaN")
+    if lo_t > hi_t:
+        raise ParameterError(f"t_from={lo_t!r} s is after t_to={hi_t!r} s")
+    lo = int(np.searchsorted(t, lo_t, side="left"))
+    hi = int(np.searchsorted(t, hi_t, side="right"))
+    if lo >= hi:
+        raise ParameterError(
+            f"no samples in [t_from, t_to] = [{lo_t!r}, {hi_t!r}] s "
+            f"(run covers [{t[0]!r}, {t[-1]!r}] s)"
+        )
+    return slice(lo, hi)
+
+
+def _uniform_dt(r: SimResult) -> float:
+    t = np.asarray(r.t, dtype=float)
+    if t.shape[0] < 2:
+        raise ParameterError("r.t needs at least two samples for a windowed measure")
+    dts = np.diff(t)
+    dt = float(np.median(dts))
+    dev = float(np.max(np.abs(dts - dt)))
+    if dev > _DT_RTOL * dt + _DT_ATOL:
+        raise ParameterError(
+            f"r.t is not uniformly sampled (median step {dt!r} s, largest deviation {dev!r} s); "
+            "resample the result onto a uniform grid first"
+        )
+    return dt
+
+
+def peak_bit_speed(r: SimResult, t_from: float | None = None, t_to: float | None = None) -> float:
+    """Largest (signed) bit speed over ``t_from <= t <= t_to``.
+
+    Parameters
+    ----------
+    r : SimResult
+        The run.
+    t_from, t_to : float, optional, s
+        Absolute time span, inclusive; ``None`` means the start / end of the run.
+
+    Returns
+    -------
+    float, rad/s
+        ``max(r.bit_speed)`` over the span (the paper's "bit peak ≈ 3.5 rad/s" of Fig. 2).
+    """
+    check_result(r)
+    return float(np.max(r.bit_speed[_span(r, t_from, t_to)]))
+
+
+def peak_torque(r: SimResult, t_from: float | None = None, t_to: float | None = None) -> float:
+    """Largest magnitude of the table (control) torque over ``t_from <= t <= t_to``.
+
+    Parameters as :func:`peak_bit_speed`.
+
+    Returns
+    -------
+    float, N·m
+        ``max(|r.table_torque|)`` over the span (the paper's ≈ 8.5 kN·m of Fig. 3b).
+    """
+    check_result(r)
+    return float(np.max(np.abs(np.asarray(r.table_torque)[_span(r, t_from, t_to)])))
+
+
+def final_speeds(r: SimResult, window_s: float = 10.0) -> tuple[float, float]:
+    """Mean table and bit speeds over the last ``window_s`` seconds.
+
+    Parameters
+    ----------
+    r : SimResult
+        The run.
+    window_s : float, s
+        Length of the trailing window; the samples with ``t >= t[-1] - window_s`` are averaged
+        (plain sample mean). Must be positive and no longer than the run.
+
+    Returns
+    -------
+    (table, bit) : tuple of float, rad/s
+    """
+    check_result(r)
+    window_s = _check_window("window_s", window_s, r)
+    s = _span(r, float(r.t[-1]) - window_s, None)
+    return float(np.mean(r.table_speed[s])), float(np.mean(r.bit_speed[s]))
+
+
+def settling_time(
+    r: SimResult,
+    tol: float = 0.01,
+    t_from: float = 0.0,
+    *,
+    quantity: Literal["sync", "bit"] = "sync",
+    window_s: float = 10.0,
+    hold_s: float = 0.0,
+) -> float:
+    """First time after which a tracking error stays within ``tol`` until the end of the run.
+
+    Let ``e(t)`` be the error selected by ``quantity``:
+
+    * ``"sync"`` (default): ``e = table_speed - bit_speed``, the loss of synchronisation between
+      table and bit (zero once stick-slip is gone and the string rotates rigidly);
+    * ``"bit"``: ``e = bit_speed - ω_final`` where ``ω_final`` is the mean bit speed over the
+      last ``window_s`` seconds (:func:`final_speeds`).
+
+    Over the samples with ``t >= t_from``, the settling time is the time of the first sample of
+    the final uninterrupted run of samples with ``|e| <= tol``: from that sample on, every sample
+    is within the band. It is measured on the sample grid (no interpolation, resolution one
+    sample period) and is an absolute time of ``r.t``. Special cases:
+
+    * every sample from ``t_from`` on is within the band: the first sample time ``>= t_from``;
+    * the last sample is outside the band: ``NaN`` (never settled);
+    * the settled stretch lasts less than ``hold_s`` seconds before the run ends: ``NaN``
+      (guards against an oscillation that happens to be in band at its last samples).
+
+    Parameters
+    ----------
+    r : SimResult
+        The run.
+    tol : float, rad/s
+        Half-width of the band; positive.
+    t_from : float, s
+        Ignore samples before this absolute time (e.g. the controller switch-on time).
+    quantity : {"sync", "bit"}
+        Which error to test, see above.
+    window_s : float, s
+        Trailing window defining ``ω_final`` for ``quantity="bit"`` (unused for ``"sync"``).
+    hold_s : float, s
+        Minimum settled duration before the end of the run; ``0`` (default) accepts any.
+
+    Returns
+    -------
+    float, s
+        Settling time, or ``NaN`` if the error never settles.
+    """
+    check_result(r)
+    tol = _check_positive("tol", tol)
+    hold_s = float(hold_s)
+    if not math.isfinite(hold_s) or hold_s < 0:
+        raise ParameterError(f"hold_s must be a finite number >= 0, got {hold_s!r}")
+    if quantity == "sync":
+        e = r.table_speed - r.bit_speed
+    elif quantity == "bit":
+        _, w_final = final_speeds(r, window_s)
+        e = r.bit_speed - w_final
+    else:
+        raise ParameterError(f"quantity must be 'sync' or 'bit', got {quantity!r}")
+    s = _span(r, t_from, None)
+    t = np.asarray(r.t)[s]
+    out = np.abs(e[s]) > tol
+    if not out.any():
+        ts = float(t[0])
+    elif out[-1]:
+        return math.nan
+    else:
+        last_out = int(np.flatnonzero(out)[-1])
+        ts = float(t[last_out + 1])
+    if float(r.t[-1]) - ts < hold_s:
+        return math.nan
+    return ts
+
+
+def steady_state_error(r: SimResult, window_s: float = 10.0) -> float:
+    """Desired minus final bit speed, ``vd - ω_bit,final``.
+
+    Parameters
+    ----------
+    r : SimResult
+        The run; ``r.vd`` must be set (a controller ran).
+    window_s : float, s
+        Trailing window of :func:`final_speeds`.
+
+    Returns
+    -------
+    float, rad/s
+        Positive when the bit runs slower than ``vd`` (the PD law's offset: 6 − 5.26 in Fig. 4).
+
+    Raises
+    ------
+    ParameterError
+        If ``r.vd`` is None.
+    """
+    check_result(r)
+    if r.vd is None:
+        raise ParameterError(
+            "r.vd is None: steady_state_error needs the controller's desired speed vd"
+        )
+    _, w_bit = final_speeds(r, window_s)
+    return float(r.vd) - w_bit
+
+
+def severity_index(r: SimResult, window_s: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
+    """Stick-slip severity of the bit speed over a trailing sliding window.
+
+    For each sample ``k`` whose trailing window is full, with the window covering the
+    ``m + 1`` samples ``k - m .. k`` (``m = round(window_s / dt)``, so it spans exactly
+    ``m·dt ≈ window_s`` seconds and ends at ``t[k]``)::
+
+        SSI[k] = (ω_max - ω_min) / (2 ω_mean)
+
+    where ``ω_max`` and ``ω_min`` are the largest and smallest bit-speed samples in the window and
+    ``ω_mean`` is the time mean of the bit speed over the window (trapezoidal rule, i.e. the
+    integral of the piecewise-linear signal divided by ``m·dt``; for a sampled periodic signal
+    over a whole number of periods this is the exact cycle mean).
+
+    Conventions:
+
+    * ``SSI = 0`` for a constant speed; ``SSI = 1`` when the speed swings from 0 to twice its
+      mean (the classic stick-slip threshold); for ``ω = a0 + a sin(2πt/T)`` and a window of
+      whole periods ``SSI = a / a0``.
+    * Where ``ω_mean <= 0`` (the bit made no forward progress on average over the window: a
+      full stick, or net backward rotation) ``SSI = +inf``, the worst possible severity. No
+      NaN is produced.
+    * The index is invariant to scaling the speed by ``c > 0`` and ``>= 0`` whenever
+      ``ω_mean > 0``.
+
+    Parameters
+    ----------
+    r : SimResult
+        The run; ``r.t`` must be uniformly sampled.
+    window_s : float, s
+        Window length; at least one sample period and no longer than the run.
+
+    Returns
+    -------
+    t : (n - m,) float array, s
+        Window end times, ``r.t[m:]`` (the first full window onwards).
+    ssi : (n - m,) float array, dimensionless
+        Severity index at each window end.
+
+    Raises
+    ------
+    ParameterError
+        If sampling is not uniform, or ``window_s`` is shorter than a sample period or longer
+        than the run.
+    """
+    check_result(r)
+    window_s = _check_window("window_s", window_s, r)
+    dt = _uniform_dt(r)
+    n = len(r.t)
+    m = min(round(window_s / dt), n - 1)
+    if m < 1:
+        raise ParameterError(f"window_s={window_s!r} s is shorter than the sample period {dt!r} s")
+    w = np.asarray(r.bit_speed, dtype=float)
+    size = m + 1
+    # Centred filters whose windows lie fully inside the data; shifting by (m - size // 2)
+    # turns them into trailing windows ending at sample k (boundary mode never matters).
+    k = np.arange(m, n)
+    c = k - m + size // 2
+    w_max = maximum_filter1d(w, size)[c]
+    w_min = minimum_filter1d(w, size)[c]
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (w[1:] + w[:-1]))))
+    w_mean = (cum[k] - cum[k - m]) / m
+    ssi = np.full(k.shape, np.inf)
+    pos = w_mean > 0
+    ssi[pos] = (w_max[pos] - w_min[pos]) / (2.0 * w_mean[pos])
+    return np.asarray(r.t, dtype=float)[m:].copy(), ssi
+
+
+def stick_phases(r: SimResult, speed_tol: float | None = None) -> list[tuple[float, float]]:
+    """Intervals during which the bit is stuck.
+
+    A stick phase is a maximal run of consecutive samples with ``r.mode == STICK``; it is
+    reported as ``(t_start, t_end)`` = times of its first and last stuck samples (so a phase
+    seen at a single sample has zero length, and a phase still going at the end of the run ends
+    at ``r.t[-1]``).
+
+    Parameters
+    ----------
+    r : SimResult
+        The run.
+    speed_tol : float, optional, rad/s
+        If given, classify samples as stuck by ``|bit_speed| <= speed_tol`` instead of by
+        ``r.mode`` (for bags, whose mode is guessed and never ``STICK``).
+
+    Returns
+    -------
+    list of (float, float), s
+        Phases in time order.
+    """
+    check_result(r)
+    if speed_tol is None:
+        stuck = np.asarray(r.mode) == STICK
+    else:
+        tol = float(speed_tol)
+        if not math.isfinite(tol) or tol < 0:
+            raise ParameterError(f"speed_tol must be a finite number >= 0, got {speed_tol!r}")
+        stuck = np.abs(r.bit_speed) <= tol
+    edges = np.diff(np.concatenate(([0], stuck.astype(np.int8), [0])))
+    starts = np.flatnonzero(edges == 1)
+    ends = np.flatnonzero(edges == -1) - 1
+    t = np.asarray(r.t, dtype=float)
+    return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends)]
+
+
+def count_stick_phases(
+    r: SimResult,
+    t_to: float | None = None,
+    *,
+    t_from: float | None = None,
+    speed_tol: float | None = None,
+) -> int:
+    """Number of stick phases that begin within ``t_from <= t_start <= t_to``.
+
+    Parameters
+    ----------
+    r : SimResult
+        The run.
+    t_to : float, optional, s
+        Count only phases starting at or before this time (``None``: end of run).
+    t_from : float, optional, s
+        Count only phases starting at or after this time (``None``: start of run). A phase that
+        began earlier and is still going at ``t_from`` is not counted.
+    speed_tol : float, optional, rad/s
+        As in :func:`stick_phases`.
+
+    Returns
+    -------
+    int
+    """
+    phases = stick_phases(r, speed_tol)
+    lo = -math.inf if t_from is None else float(t_from)
+    hi = math.inf if t_to is None else float(t_to)
+    if math.isnan(lo) or math.isnan(hi) or lo > hi:
+        raise ParameterError(f"need t_from <= t_to, got t_from={t_from!r}, t_to={t_to!r}")
+    return sum(1 for a, _ in phases if lo <= a <= hi)
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """All scalar measures of one run (SI units).
+
+    Each field is the function of the same name over the whole run, except: ``duration``
+    (s) is ``t[-1] - t[0]``; ``final_table_speed``/``final_bit_speed`` (rad/s) come from
+    :func:`final_speeds`; ``settling_time``/``settling_time_bit`` (s, NaN if never) are
+    :func:`settling_time` with ``quantity="sync"``/``"bit"``; ``steady_state_error`` (rad/s) is
+    None when the run has no ``vd``; ``severity_final``/``severity_max`` (dimensionless) are the
+    last and largest :func:`severity_index` values (``inf`` if a window had ``ω_mean <= 0``);
+    ``n_stick_phases`` is :func:`count_stick_phases`. Speeds in rad/s, ``peak_torque`` in N·m.
+    """
+
+    duration: float
+    peak_bit_speed: float
+    peak_torque: float
+    final_table_speed: float
+    final_bit_speed: float
+    settling_time: float
+    settling_time_bit: float
+    steady_state_error: float | None
+    severity_final: float
+    severity_max: float
+    n_stick_phases: int
+
+    def as_dict(self) -> dict[str, float | int | None]:
+        """Field name to value, SI units (a plain, JSON-friendly dict apart from NaN/inf)."""
+        return asdict(self)
+
+    def format_table(self) -> str:
+        """Readable two-column text table with units (torque shown in kN·m)."""
+        rows: list[tuple[str, str, str]] = [
+            ("duration", _fmt(self.duration), "s"),
+            ("peak bit speed", _fmt(self.peak_bit_speed), "rad/s"),
+            ("peak table torque", _fmt(self.peak_torque / 1e3), "kN·m"),
+            ("final table speed", _fmt(self.final_table_speed), "rad/s"),
+            ("final bit speed", _fmt(self.final_bit_speed), "rad/s"),
+            ("settling time (table-bit)", _fmt(self.settling_time), "s"),
+            ("settling time (bit)", _fmt(self.settling_time_bit), "s"),
+            ("steady-state error", _fmt(self.steady_state_error), "rad/s"),
+            ("severity index (final)", _fmt(self.severity_final), "-"),
+            ("severity index (max)", _fmt(self.severity_max), "-"),
+            ("stick phases", str(self.n_stick_phases), "-"),
+        ]
+        header = ("quantity", "value", "unit")
+        wq = max(len(q) for q, _, _ in [*rows, header])
+        wv = max(len(v) for _, v, _ in [*rows, header])
+        lines = [f"{header[0]:<{wq}}  {header[1]:>{wv}}  {header[2]}"]
+        lines.append("-" * len(lines[0]))
+        lines += [f"{q:<{wq}}  {v:>{wv}}  {u}" for q, v, u in rows]
+        return "\n".join(lines)
+
+
+def _fmt(x: float | None) -> str:
+    if x is None:
+        return "n/a"
+    if math.isnan(x):
+        return "nan"
+    return f"{x:.4g}" if math.isfinite(x) else ("inf" if x > 0 else "-inf")
+
+
+def summary(
+    r: SimResult,
+    *,
+    tol: float = 0.01,
+    t_from: float = 0.0,
+    final_window_s: float = 10.0,
+    severity_window_s: float = 20.0,
+) -> Metrics:
+    """All scalar measures of ``r`` in one :class:`Metrics`.
+
+    Parameters
+    ----------
+    r : SimResult
+        The run (uniformly sampled, at least ``max(final_window_s, severity_window_s)`` long).
+    tol : float, rad/s
+        Settling band of :func:`settling_time`.
+    t_from : float, s
+        Start of the settling search (e.g. controller switch-on time).
+    final_window_s : float, s
+        Trailing window of :func:`final_speeds` (also the ``"bit"`` settling reference).
+    severity_window_s : float, s
+        Window of :func:`severity_index`.
+
+    Returns
+    -------
+    Metrics
+    """
+    check_result(r)
+    w_table, w_bit = final_speeds(r, final_window_s)
+    _, ssi = severity_index(r, severity_window_s)
+    return Metrics(
+        duration=_duration(r),
+        peak_bit_speed=peak_bit_speed(r),
+        peak_torque=peak_torque(r),
+        final_table_speed=w_table,
+        final_bit_speed=w_bit,
+        settling_time=settling_time(r, tol, t_from, quantity="sync"),
+        settling_time_bit=settling_time(r, tol, t_from, quantity="bit", window_s=final_window_s),
+        steady_state_error=None if r.vd is None else steady_state_error(r, final_window_s),
+        severity_final=float(ssi[-1]),
+        severity_max=float(np.max(ssi)),
+        n_stick_phases=count_stick_phases(r),
+    )

@@ -1,0 +1,126 @@
+"""The plant as a transport-free object: held inputs in, samples out.
+
+The offline simulator and the plant node both step this, with the nominal
+period as the time argument, so a live run and an offline run with the same
+inputs give the same numbers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from drillstring_sim.errors import ParameterError
+from drillstring_sim.physics._checks import finite, non_negative
+from drillstring_sim.physics.model import MODE_NAMES, bit_torque
+from drillstring_sim.physics.stepper import HybridStepper, TorqueInput
+from drillstring_sim.plant_config import PlantConfig
+
+
+@dataclass(frozen=True)
+class PlantSample:
+    """The plant's outputs at one instant.
+
+    Attributes
+    ----------
+    t : float, s
+    position, velocity : tuple of float, rad and rad/s (table first)
+    drive_torque : float, N·m   torque the drive applies to the table
+    bit_torque : float, N·m     rock-bit torque T_b
+    wob : float, N
+    mode : int                  STICK / SLIP_POS / SLIP_NEG
+    """
+
+    t: float
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    drive_torque: float
+    bit_torque: float
+    wob: float
+    mode: int
+
+    @property
+    def mode_name(self) -> str:
+        return MODE_NAMES[self.mode]
+
+
+class PlantCore:
+    """Drill string with a held table torque and weight on bit.
+
+    Parameters
+    ----------
+    cfg : PlantConfig
+    x0 : sequence of float, optional
+        Initial state, default at rest.
+    t0 : float, s
+    """
+
+    def __init__(self, cfg: PlantConfig, x0: Sequence[float] | None = None, t0: float = 0.0):
+        self.cfg = cfg
+        self.model = cfg.model()
+        n = self.model.n
+        self.torque = cfg.initial_torque
+        self.wob = cfg.wob
+        self._held = self._hold(self.torque)
+        self.stepper = HybridStepper(
+            self.model,
+            [0.0] * (2 * n) if x0 is None else x0,
+            t0=t0,
+            wob=self.wob,
+            max_step=cfg.physics_step,
+            method=cfg.integrator,
+        )
+
+    @staticmethod
+    def _hold(u: float) -> TorqueInput:
+        def held(t: float, x: Sequence[float]) -> float:
+            return u
+
+        return held
+
+    @property
+    def t(self) -> float:
+        return self.stepper.t
+
+    @property
+    def state(self) -> list[float]:
+        return self.stepper.x
+
+    def set_torque(self, u: float) -> None:
+        """Hold table torque ``u`` (N·m) from now on."""
+        self.torque = finite("table_torque", u)
+        self._held = self._hold(self.torque)
+
+    def set_wob(self, wob: float) -> None:
+        """Weight on bit ``wob`` (N) from now on; a stuck bit may break away at once."""
+        self.wob = non_negative("wob", wob)
+        self.stepper.check_inputs(self.wob)
+
+    def advance(self, t_end: float, law: TorqueInput | None = None) -> None:
+        """Integrate to ``t_end`` (s) with the held torque, or with ``law(t, x)`` if given."""
+        if t_end < self.stepper.t:
+            raise ParameterError(f"t_end = {t_end!r} s is before the plant's time {self.t!r} s")
+        self.stepper.advance(t_end, law or self._held, self.wob)
+
+    def sample(self) -> PlantSample:
+        x = self.stepper.x
+        n = self.model.n
+        return PlantSample(
+            t=self.stepper.t,
+            position=tuple(x[:n]),
+            velocity=tuple(x[n:]),
+            drive_torque=self.torque,
+            bit_torque=bit_torque(x, self.wob, self.stepper.mode, self.model),
+            wob=self.wob,
+            mode=self.stepper.mode,
+        )
+
+    def counters(self) -> dict[str, int]:
+        s = self.stepper
+        return {
+            "n_steps": s.n_steps,
+            "n_rhs": s.n_rhs,
+            "n_events": s.n_events,
+            "n_sticks": s.n_sticks,
+            "n_slips": s.n_slips,
+        }

@@ -1,0 +1,33 @@
+"""Time conversions shared by the simulator, the nodes and the bags.
+
+Every component converts with these functions, so a time that travels as ROS
+``sec``/``nanosec`` comes back as the very same float.
+"""
+
+from __future__ import annotations
+
+import math
+
+NS_PER_S = 1_000_000_000
+
+
+def s_to_ns(t: float) -> int:
+    """Seconds to integer nanoseconds (rounded to nearest)."""
+    if not math.isfinite(t):
+        raise ValueError(f"time {t!r} s is not finite")
+    return int(round(t * NS_PER_S))
+
+
+def ns_to_s(t_ns: int) -> float:
+    """Integer nanoseconds to seconds, via ``sec + nanosec / 1e9`` as a ROS stamp reads."""
+    sec, nsec = divmod(int(t_ns), NS_PER_S)
+    return sec + nsec / 1e9
+
+
+def ns_to_stamp(t_ns: int) -> tuple[int, int]:
+    """Integer nanoseconds to a ROS ``(sec, nanosec)`` pair (nanosec in [0, 1e9))."""
+    return divmod(int(t_ns), NS_PER_S)
+
+
+def stamp_to_ns(sec: int, nanosec: int) -> int:
+    return int(sec) * NS_PER_S + int(nanosec)
