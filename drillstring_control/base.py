@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 from drillstring_sim.errors import ParameterError, UnknownNameError
 
 
-@dataclass(frozen=True)
-class Measurement:
-    """What a controller sees at one instant.
+class Measurement(NamedTuple):
+    """What a controller sees at one instant (a NamedTuple: cheap to build per RK stage).
 
     Attributes
     ----------
@@ -25,10 +25,10 @@ class Measurement:
     bit_speed: float
 
     @classmethod
-    def from_state(cls, x) -> Measurement:
+    def from_state(cls, x: Sequence[float]) -> Measurement:
         """From a chain state vector ``(φ..., ω...)`` (table first, bit last)."""
-        n = len(x) // 2
-        return cls(x[0], x[n - 1], x[n], x[2 * n - 1])
+        n = len(x) >> 1
+        return cls(x[0], x[n - 1], x[n], x[-1])
 
 
 class Controller(ABC):
@@ -49,6 +49,20 @@ class Controller(ABC):
     @abstractmethod
     def command(self, t: float, m: Measurement) -> float:
         """Table torque in N·m at time ``t`` (s) for measurement ``m``."""
+
+    def breakpoints(self) -> tuple[float, ...]:
+        """Times (s) at which the law switches discontinuously (e.g. ``t_on``)."""
+        return ()
+
+    def on_interval(self, t_start: float) -> Callable[[float, Measurement], float]:
+        """The law as it applies on an interval that starts at ``t_start`` (s).
+
+        Continuous control integrates between breakpoints; a Runge-Kutta stage at
+        the end of an interval must still see the interval's branch of a switched
+        law, not the one after the switch. Laws without breakpoints return
+        :meth:`command`.
+        """
+        return self.command
 
     def update(self, t: float, dt: float, m: Measurement) -> float:
         if not dt >= 0.0:

@@ -9,6 +9,7 @@ speed errors. There is no integral action, so the bit settles below ``vd``
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from drillstring_control.base import Controller, Measurement, check_limit, saturate
@@ -84,3 +85,13 @@ class PDController(Controller):
     def command(self, t: float, m: Measurement) -> float:
         u = self.law(m) if t >= self.t_on else self.u0
         return saturate(u, self.torque_limit)
+
+    def breakpoints(self) -> tuple[float, ...]:
+        return (self.t_on,) if math.isfinite(self.t_on) else ()
+
+    def on_interval(self, t_start: float) -> Callable[[float, Measurement], float]:
+        if t_start >= self.t_on:
+            limit = self.torque_limit
+            return lambda t, m: saturate(self.law(m), limit)
+        u0 = saturate(self.u0, self.torque_limit)
+        return lambda t, m: u0

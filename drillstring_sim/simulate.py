@@ -8,17 +8,17 @@ so a lockstep rig run reproduces a sampled offline run.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
-from drillstring_control.base import Measurement
+from drillstring_control.base import Controller, Measurement
 from drillstring_sim.errors import ConfigError
+from drillstring_sim.physics.stepper import TorqueInput
 from drillstring_sim.plant_core import PlantCore
 from drillstring_sim.result import SimResult
 from drillstring_sim.scenario import Scenario
-from drillstring_sim.timebase import ns_to_s, s_to_ns
+from drillstring_sim.timebase import ns_to_s, ns_to_s_array, s_to_ns
 
 
 def _grid(period_ns: int, end_ns: int) -> range:
@@ -30,10 +30,21 @@ def _breakpoints(sc: Scenario, end_ns: int, pub_ns: int, ctrl_ns: int) -> list[i
     if sc.control_mode == "sampled":
         pts.update(_grid(ctrl_ns, end_ns))
     pts.update(s_to_ns(t) for t, _ in sc.wob_schedule if s_to_ns(t) <= end_ns)
-    t_on = getattr(sc.controller, "t_on", math.inf)
-    if sc.control_mode == "continuous" and math.isfinite(t_on) and 0 <= t_on <= ns_to_s(end_ns):
-        pts.add(s_to_ns(t_on))
+    if sc.control_mode == "continuous":
+        pts.update(
+            s_to_ns(t) for t in sc.controller.breakpoints() if 0.0 <= t <= ns_to_s(end_ns)
+        )
     return sorted(pts)
+
+
+def continuous_law(ctrl: Controller, t_start: float) -> TorqueInput:
+    """``u(t, x)`` of a controller on an interval starting at ``t_start`` (s)."""
+    f = ctrl.on_interval(t_start)
+
+    def law(t: float, x: Sequence[float]) -> float:
+        return f(t, Measurement.from_state(x))
+
+    return law
 
 
 def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
@@ -74,11 +85,6 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
     mode = np.empty(n, dtype=np.int8)
     continuous = sc.control_mode == "continuous"
     law = None
-    if continuous:
-
-        def law(t: float, x: Sequence[float]) -> float:
-            return ctrl.command(t, Measurement.from_state(x))
-
     held = plant.torque
     k = 0
     pts = _breakpoints(sc, end_ns, pub_ns, ctrl_ns)
@@ -89,7 +95,8 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
         x = plant.state
         before = held
         if continuous:
-            held = ctrl.command(t, Measurement.from_state(x))
+            law = continuous_law(ctrl, t)
+            held = law(t, x)
         elif t_ns % ctrl_ns == 0:
             held = ctrl.update(t, sc.control_period, Measurement.from_state(x))
             plant.set_torque(held)
@@ -107,7 +114,7 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
             plant.advance(ns_to_s(pts[i + 1]), law)
     counters = plant.counters()
     return SimResult(
-        t=np.arange(n) * (pub_ns * 1e-9),
+        t=ns_to_s_array(np.arange(n, dtype=np.int64) * pub_ns),
         position=pos,
         velocity=vel,
         table_torque=cmd,

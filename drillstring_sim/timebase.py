@@ -31,3 +31,12 @@ def ns_to_stamp(t_ns: int) -> tuple[int, int]:
 
 def stamp_to_ns(sec: int, nanosec: int) -> int:
     return int(sec) * NS_PER_S + int(nanosec)
+
+
+def ns_to_s_array(t_ns):
+    """Vectorised :func:`ns_to_s` on an integer array; the same floats, element by element."""
+    import numpy as np
+
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    sec, nsec = np.divmod(t_ns, NS_PER_S)
+    return sec.astype(np.float64) + nsec.astype(np.float64) / 1e9

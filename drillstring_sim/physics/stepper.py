@@ -123,23 +123,28 @@ class HybridStepper:
             return abs(reaction_torque(x, self.model)) - ts
         return -mode * x[-1]
 
-    def _transition(self, x: list[float], wob: float, mode: int) -> int:
+    def _transition(self, x: list[float], wob: float, mode: int, x_ahead: Sequence[float]) -> int:
         """Mode after an event in ``mode`` at state ``x`` (the bit speed is zero there).
 
-        A stuck bit whose event fired has ``|T_r| >= T_s``: it breaks away. A sliding bit
-        that stopped sticks if the string cannot hold it against the rock, else reverses.
+        A stuck bit whose event fired has ``|T_r| >= T_s``: it breaks away in the direction
+        of ``T_r``. A sliding bit that stopped sticks if the rock can hold it
+        (``|T_r| <= T_s``), else reverses. Where ``T_r`` is exactly zero (zero WOB), the
+        direction is taken from ``x_ahead``, a state just past the event.
         """
         x[-1] = 0.0
-        tr = reaction_torque(x, self.model)
-        if mode != STICK and abs(tr) <= self.model.static_torque(wob):
+        model = self.model
+        tr = reaction_torque(x, model)
+        if mode != STICK and abs(tr) <= model.static_torque(wob):
             return STICK
+        if tr == 0.0:
+            tr = reaction_torque(x_ahead, model)
         return SLIP_POS if tr >= 0.0 else SLIP_NEG
 
     def check_inputs(self, wob: float) -> None:
         """Re-classify a stuck bit after an input change (a WOB step can free it)."""
         if self.mode == STICK:
             if abs(reaction_torque(self.x, self.model)) > self.model.static_torque(wob):
-                new = self._transition(self.x, wob, STICK)
+                new = self._transition(self.x, wob, STICK, self.x)
                 self.mode = new
                 self.n_events += 1
                 self.n_slips += 1
@@ -167,14 +172,14 @@ class HybridStepper:
                     x1[-1] = 0.0
                 self.t, self.x, self.mode = t + remaining, x1, mode
                 return
-            s, x1 = self._locate(u, wob, mode, t, x, remaining, ts)
+            s, xe = self._locate(u, wob, mode, t, x, remaining, ts)
             self.n_events += 1
-            new = self._transition(x1, wob, mode)
+            new = self._transition(xe, wob, mode, x1)
             if new == STICK:
                 self.n_sticks += 1
             elif mode == STICK:
                 self.n_slips += 1
-            t, x, mode = t + s, x1, new
+            t, x, mode = t + s, xe, new
             remaining -= s
             if remaining <= self.event_tol:
                 self.t, self.x, self.mode = t + remaining, x, mode
