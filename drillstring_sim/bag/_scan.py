@@ -1,4 +1,5 @@
-"""Sequential, truncation-tolerant MCAP scanning (no summary or footer needed).
+"""Low-level MCAP file access: opening, the summary of complete files, and sequential,
+truncation-tolerant scanning of files without one.
 
 A recorder killed with SIGKILL leaves an MCAP file without summary and footer, usually ending in
 the middle of a record. ``mcap``'s readers either need the footer (``SeekingReader``) or raise
@@ -12,21 +13,27 @@ half-used.
 from __future__ import annotations
 
 import io
+import os
 import struct
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import IO
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Header, Message, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.stream_reader import breakup_chunk
+from mcap.summary import Summary
 
 from drillstring_sim.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary_start, summary_offset_start, crc
 
 
 @dataclass(frozen=True)
@@ -152,16 +159,60 @@ def iter_records(
                 records = [Message.read(stream, frame.length)]
             else:
                 records = breakup_chunk(Chunk.read(stream), validate_crc=True)
-        except (CRCValidationError, McapError, struct.error, UnicodeDecodeError, ValueError,
-                RuntimeError, KeyError) as exc:
-            # zstandard raises ZstdError (a ValueError subclass? no: its own), lz4 RuntimeError;
-            # a corrupt chunk is dropped whole so no message of it is half-trusted.
-            counts.bad_chunks += 1
-            counts.errors.append(f"record at byte {frame.offset}: {exc}")
-            continue
-        except Exception as exc:  # noqa: BLE001 - decompressor-specific error classes
+        except Exception as exc:  # noqa: BLE001
+            # CRC mismatch, malformed record, or the decompressor's own error class
+            # (zstandard.ZstdError, lz4's RuntimeError): drop the chunk whole, so that no
+            # message from a damaged chunk is trusted.
             counts.bad_chunks += 1
             counts.errors.append(f"record at byte {frame.offset}: {exc}")
             continue
         for record in records:
             yield from handle(record)
+
+
+def open_file(path: str | os.PathLike[str]) -> tuple[IO[bytes], Path]:
+    """Open a bag for reading; :class:`BagError` naming the path and the OS reason."""
+    p = Path(path)
+    try:
+        return open(p, "rb"), p  # the caller closes it
+    except IsADirectoryError:
+        raise BagError(
+            f"cannot open bag {p}: is a directory (pass the .mcap file inside it)"
+        ) from None
+    except OSError as exc:
+        raise BagError(f"cannot open bag {p}: {exc.strerror or exc}") from None
+
+
+def check_profile(profile: str, path: Path) -> None:
+    """Reject MCAP files that are not rosbag2 recordings (header profile other than ros2)."""
+    if profile != "ros2":
+        raise BagError(f"{path}: MCAP profile {profile!r}, expected 'ros2' (a rosbag2 recording)")
+
+
+def read_summary(f: IO[bytes]) -> Summary | None:
+    """The summary of a complete file with statistics and a valid summary CRC, else None."""
+    size = f.seek(0, io.SEEK_END)
+    if size < 2 * len(MAGIC) + _FOOTER.size:
+        return None
+    f.seek(size - len(MAGIC) - _FOOTER.size)
+    tail = f.read(_FOOTER.size + len(MAGIC))
+    if tail[-len(MAGIC):] != MAGIC:
+        return None
+    opcode, _length, summary_start, _offsets, crc = _FOOTER.unpack(tail[: _FOOTER.size])
+    footer_start = size - len(MAGIC) - _FOOTER.size
+    if opcode != Opcode.FOOTER or summary_start == 0 or summary_start > footer_start:
+        return None
+    if crc != 0:
+        # The footer's CRC covers the summary section and the footer up to the CRC field.
+        f.seek(summary_start)
+        covered = f.read(size - len(MAGIC) - 4 - summary_start)
+        if zlib.crc32(covered) != crc:
+            return None
+    try:
+        f.seek(0)
+        summary = SeekingReader(f, validate_crcs=True).get_summary()
+    except (McapError, struct.error, ValueError, UnicodeDecodeError):
+        return None
+    if summary is None or summary.statistics is None:
+        return None
+    return summary

@@ -37,7 +37,7 @@ from collections.abc import Callable, Iterable, Mapping
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Literal
+from typing import IO, TYPE_CHECKING, Literal
 
 from mcap.writer import CompressionType, IndexType, Writer
 
@@ -45,6 +45,9 @@ from drillstring_sim.bag.qos_yaml import dump_offered_qos
 from drillstring_sim.errors import BagError, ParameterError, UnknownNameError
 from drillstring_sim.ros.qos import QosProfile
 from drillstring_sim.ros.typesupport import msgdef, schema_name, type_hash
+
+if TYPE_CHECKING:  # typing.Self is 3.11+; annotations are strings at runtime
+    from typing_extensions import Self
 
 Compression = Literal["zstd", "lz4", "none"]
 
@@ -81,7 +84,7 @@ class BagWriter:
     ----------
     target : str, os.PathLike or binary stream
         Output file path, or a writable binary stream (e.g. ``io.BytesIO``), which the
-        writer flushes but never closes.
+        writer flushes but never closes; a stream behaves like ``atomic=False``.
     compression : {"zstd", "lz4", "none"}
         Chunk compression.
     chunk_size : int, bytes
@@ -94,6 +97,10 @@ class BagWriter:
         Path targets only: write to a temporary file and rename on success (see module doc).
     clock : callable returning float, s
         Monotonic wall clock used for flush pacing only; injectable for tests.
+
+    Notes
+    -----
+    Not thread-safe: call every method from one thread (the recorder's executor).
 
     Raises
     ------
@@ -359,7 +366,7 @@ class BagWriter:
             raise self._fail("write", exc) from exc
         self._closed = True
 
-    def __enter__(self) -> BagWriter:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(
@@ -431,7 +438,7 @@ class BagWriter:
             raise BagError(f"cannot create bag {path}: is a directory")
         if not atomic:
             try:
-                return open(path, "wb")  # noqa: SIM115 - closed in close()/_discard()
+                return open(path, "wb")  # closed in close() or _discard()
             except OSError as exc:
                 raise self._error("create", exc) from exc
         # O_EXCL with a random name, not tempfile.mkstemp: mkstemp forces mode 0600, and the

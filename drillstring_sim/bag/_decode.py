@@ -1,0 +1,44 @@
+"""The one place the bag package turns CDR bytes into message objects.
+
+Kept to one function so it can be switched to the project's own decoder
+(``drillstring_sim.ros.msgs.decode``) later. It uses ``rosbags``' Jazzy type store, an encoder
+independent of both the writer and the DDS transport. Decoded messages are ``rosbags``
+dataclasses: nested messages as attributes, numeric sequences as numpy arrays.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from drillstring_sim.errors import BagError, UnknownNameError
+
+
+@lru_cache(maxsize=1)
+def _typestore():
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def decode(type_name: str, data: bytes) -> object:
+    """Deserialize classic-CDR ``data`` (with its 4-byte header) as ``type_name``.
+
+    Raises
+    ------
+    UnknownNameError
+        If ``type_name`` is not a Jazzy message type.
+    BagError
+        If the bytes do not decode as that type.
+    """
+    store = _typestore()
+    if type_name not in store.types:
+        raise UnknownNameError(f"message type {type_name!r} is not a known Jazzy message type")
+    try:
+        return store.deserialize_cdr(data, type_name)
+    except Exception as exc:  # noqa: BLE001 - rosbags raises SerdeError and struct/Value errors
+        raise BagError(f"cannot decode {len(data)} bytes as {type_name}: {exc}") from None
+
+
+def stamp_ns(stamp: object) -> int:
+    """``builtin_interfaces/Time`` -> integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)  # type: ignore[attr-defined]

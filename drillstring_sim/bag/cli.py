@@ -1,0 +1,155 @@
+"""drillstring-bag: inspect, export and repair the rig's rosbag2 MCAP recordings.
+
+  info BAG                          duration, start, end, messages, per-topic type, count,
+                                    serialization format and QoS (like `ros2 bag info`)
+  export BAG --csv DIR [--topics T ...]
+                                    one CSV per topic, flattened fields
+  repair SRC [-o DST]               rewrite a truncated recording (e.g. after SIGKILL) whole
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from collections.abc import Sequence
+from datetime import datetime, timezone
+from pathlib import Path
+
+from drillstring_sim.bag.export import export_csv
+from drillstring_sim.bag.reader import BagInfo, BagRecoveryWarning, open_bag, repair
+from drillstring_sim.errors import DrillStringError
+
+PROG = "drillstring-bag"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``drillstring-bag``; returns the exit status (0 ok, 2 bad input)."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", BagRecoveryWarning)
+            warnings.showwarning = _show_warning
+            return args.func(args)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except (DrillStringError, OSError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("info", help="summarise a bag")
+    p.add_argument("bag", type=Path, metavar="BAG", help="the .mcap file")
+    p.set_defaults(func=_cmd_info)
+
+    p = sub.add_parser("export", help="export topics to CSV")
+    p.add_argument("bag", type=Path, metavar="BAG", help="the .mcap file")
+    p.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to export (default all)")
+    p.set_defaults(func=_cmd_export)
+
+    p = sub.add_parser("repair", help="rewrite a truncated bag whole")
+    p.add_argument("src", type=Path, metavar="SRC", help="the damaged .mcap file")
+    p.add_argument(
+        "-o", "--output", type=Path, metavar="DST", help="output (default SRC.repaired.mcap)"
+    )
+    p.set_defaults(func=_cmd_repair)
+    return parser
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"{PROG}: warning: {message}", file=sys.stderr)
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    print(format_info(open_bag(args.bag)))
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    for path in export_csv(args.bag, args.csv, args.topics):
+        print(path)
+    return 0
+
+
+def _cmd_repair(args: argparse.Namespace) -> int:
+    dst = args.output or args.src.with_name(f"{args.src.stem}.repaired.mcap")
+    report = repair(args.src, dst)
+    state = "data section complete" if report.data_complete else (
+        f"dropped {report.dropped_bytes} trailing bytes"
+    )
+    if report.bad_chunks:
+        state += f", {report.bad_chunks} damaged chunk(s)"
+    print(f"{report.dst}: {report.messages} messages ({state})")
+    return 0
+
+
+def format_info(info: BagInfo) -> str:
+    """``ros2 bag info``-style text for ``info``."""
+    lines = [
+        f"Files:             {info.path.name}",
+        f"Bag size:          {_size(info.size_bytes)}",
+        "Storage id:        mcap",
+        f"Library:           {info.library}",
+        f"Duration:          {_secs(info.duration_ns)}s",
+        f"Start:             {_stamp(info.start_ns)}",
+        f"End:               {_stamp(info.end_ns)}",
+        f"Messages:          {info.message_count}",
+        f"Chunks:            {info.chunk_count}"
+        + (f" ({', '.join(c or 'uncompressed' for c in info.compression)})"
+           if info.compression else ""),
+    ]
+    if info.recovered:
+        lines.append(
+            f"Recovered:         yes (dropped {info.dropped_bytes} trailing bytes, "
+            f"{info.bad_chunks} damaged chunks, {info.orphan_messages} orphan messages)"
+        )
+    label = "Topic information: "
+    if not info.topics:
+        lines.append(label)
+    for i, t in enumerate(info.topics):
+        if t.qos_error:
+            qos = f"unreadable ({t.qos_error})"
+        else:
+            qos = "; ".join(q.summary() for q in t.qos) or "none recorded"
+        lines.append(
+            (label if i == 0 else " " * len(label))
+            + f"Topic: {t.name} | Type: {t.type_name} | Count: {t.message_count} | "
+            f"Serialization Format: {t.serialization_format} | QoS: {qos}"
+        )
+    return "\n".join(lines)
+
+
+def _size(n: int) -> str:
+    value = float(n)
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if value < 1024 or unit == "GiB":
+            return f"{value:.1f} {unit}" if unit != "B" else f"{n} B"
+        value /= 1024
+    raise AssertionError("unreachable")
+
+
+def _secs(ns: int) -> str:
+    whole, frac = divmod(ns, 1_000_000_000)
+    return f"{whole}.{frac:09d}"
+
+
+def _stamp(ns: int | None) -> str:
+    if ns is None:
+        return "-"
+    # Sim time starts near 0, so the calendar date is mostly 1970; the seconds in parentheses
+    # are what matters, as in `ros2 bag info` (UTC here, so the output is reproducible).
+    when = datetime.fromtimestamp(ns // 1_000_000_000, tz=timezone.utc)
+    return f"{when:%b %d %Y %H:%M:%S}.{ns % 1_000_000_000:09d} ({_secs(ns)})"
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""The rig's topics: one table of relative names, types and QoS, shared by every node,
+the offline simulator's bags, the recorder and replay.
+
+Names are relative; they resolve under the node namespace (``/drillstring`` by
+default), so ``joint_states`` becomes ``/drillstring/joint_states`` and a rig
+started in ``/rig2`` keeps its traffic apart. ``/clock`` and ``/diagnostics``
+are absolute, as ROS tools expect them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from drillstring_sim.ros.qos import CLOCK, DEFAULT, LATCHED, QosProfile
+
+DEFAULT_NAMESPACE = "/drillstring"
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """A topic: relative (or absolute) ROS name, ROS type name, QoS its publisher offers."""
+
+    name: str
+    type_name: str
+    qos: QosProfile
+
+    def resolve(self, namespace: str = DEFAULT_NAMESPACE) -> str:
+        """Fully qualified name under ``namespace``."""
+        if self.name.startswith("/"):
+            return self.name
+        ns = namespace.rstrip("/")
+        return f"{ns}/{self.name}"
+
+
+JOINT_STATES = TopicSpec("joint_states", "sensor_msgs/msg/JointState", DEFAULT)
+TABLE_VELOCITY = TopicSpec("table_velocity", "std_msgs/msg/Float64", DEFAULT)
+BIT_VELOCITY = TopicSpec("bit_velocity", "std_msgs/msg/Float64", DEFAULT)
+TABLE_TORQUE = TopicSpec("table_torque", "std_msgs/msg/Float64", DEFAULT)
+WOB = TopicSpec("wob", "std_msgs/msg/Float64", LATCHED)
+CONTROLLER_ENABLE = TopicSpec("controller/enable", "std_msgs/msg/Bool", LATCHED)
+CONTROLLER_STATE = TopicSpec("controller/state", "std_msgs/msg/Float64MultiArray", DEFAULT)
+CLOCK_TOPIC = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", CLOCK)
+DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DEFAULT)
+
+#: What ``drillstring-sim`` writes: exactly what a recording of the live rig's plant holds.
+PLANT_OUTPUTS = (JOINT_STATES, TABLE_VELOCITY, BIT_VELOCITY, TABLE_TORQUE, WOB)
+#: Everything the recorder takes by default.
+ALL_TOPICS = (
+    JOINT_STATES,
+    TABLE_VELOCITY,
+    BIT_VELOCITY,
+    TABLE_TORQUE,
+    WOB,
+    CONTROLLER_ENABLE,
+    CONTROLLER_STATE,
+    CLOCK_TOPIC,
+    DIAGNOSTICS,
+)
