@@ -15,6 +15,9 @@ from drillstring_sim.errors import UnknownNameError
 RIG_TYPES: tuple[str, ...] = (
     "std_msgs/msg/Float64",
     "std_msgs/msg/Bool",
+    "std_msgs/msg/Float64MultiArray",
+    "std_msgs/msg/MultiArrayLayout",
+    "std_msgs/msg/MultiArrayDimension",
     "std_msgs/msg/Header",
     "builtin_interfaces/msg/Time",
     "sensor_msgs/msg/JointState",
