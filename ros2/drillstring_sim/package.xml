@@ -1,0 +1,42 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>drillstring_sim</name>
+  <!-- Keep equal to [project] version in the repository's pyproject.toml (a test checks). -->
+  <version>0.1.0</version>
+  <description>
+    Simulated drilling rig (Lin and Liu PD stick-slip paper) as ROS 2 Jazzy nodes: the
+    drill-string plant, the weight-on-bit source, a rosbag2-compatible MCAP recorder and a
+    replay node. Thin ament_python wrapper around the repository's drillstring_sim import package.
+  </description>
+  <maintainer email="maintainers@users.noreply.drillstringrig.example">drillstring-rig maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <!-- Message packages whose types the nodes publish and subscribe. -->
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+
+  <!-- Python libraries with rosdep keys (rosdistro rosdep/python.yaml). -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!--
+    PyPI-only dependencies, not declared here because rosdep has no keys for them:
+    mcap (MCAP writer/reader), rosbags (Jazzy message definitions, type hashes, CDR) and
+    cyclonedds==11.0.1 (the Python binding behind the rig's own DDS backend; the ROS package
+    named "cyclonedds" is the C library, not this binding). Install them with pip, e.g.
+      python3 -m pip install "mcap>=1.6" "rosbags>=0.10" "cyclonedds==11.0.1"
+    (see ros2/README.md).
+  -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
