@@ -7,7 +7,7 @@ hand-copied.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache, lru_cache
 
 from drillstring_sim.errors import UnknownNameError
 
@@ -55,14 +55,14 @@ def dds_type_name(type_name: str) -> str:
     return f"{pkg}::{sub}::dds_::{name}_"
 
 
-@lru_cache(maxsize=None)
+@cache
 def msgdef(type_name: str) -> str:
     """rosbag2 ``ros2msg`` schema text: the .msg text, then each dependency after a ``=`` rule."""
     text, _md5 = _typestore().generate_msgdef(_check(type_name), ros_version=2)
     return text
 
 
-@lru_cache(maxsize=None)
+@cache
 def type_hash(type_name: str) -> str:
     """REP-2011 type hash, ``RIHS01_<64 hex>``."""
     return _typestore().hash_rihs01(_check(type_name))

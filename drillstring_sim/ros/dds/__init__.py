@@ -1,0 +1,33 @@
+"""Cyclone DDS backend of :mod:`drillstring_sim.ros.transport` (no ROS install needed).
+
+See :mod:`drillstring_sim.ros.dds.config` for the loopback-only default configuration and
+:mod:`drillstring_sim.ros.dds.transport` for the participant/node implementation.
+"""
+
+from drillstring_sim.ros.dds.config import (
+    LOOPBACK_XML,
+    NETWORK_ENV,
+    ConfigChoice,
+    ensure_domain,
+    select_config,
+)
+from drillstring_sim.ros.dds.transport import (
+    DdsNode,
+    DdsPublisher,
+    DdsSubscription,
+    DdsTransport,
+    RawSample,
+)
+
+__all__ = [
+    "LOOPBACK_XML",
+    "NETWORK_ENV",
+    "ConfigChoice",
+    "DdsNode",
+    "DdsPublisher",
+    "DdsSubscription",
+    "DdsTransport",
+    "RawSample",
+    "ensure_domain",
+    "select_config",
+]

@@ -1,0 +1,74 @@
+"""Map the rig's ROS QoS profiles to Cyclone DDS QoS the way ``rmw_cyclonedds_cpp`` does.
+
+Followed from rmw_cyclonedds (Jazzy) ``create_readwrite_qos``: history as given (KEEP_ALL
+unlimited); RELIABLE with an infinite max blocking time, BEST_EFFORT otherwise;
+TRANSIENT_LOCAL with a durability-service policy holding the same history (Cyclone takes the
+late-joiner backlog from it); liveliness AUTOMATIC with an infinite lease; writer autodispose
+off (a writer that goes away unregisters, it does not dispose). On top, as the Jazzy RMWs
+need: classic CDR only, and ``typehash=RIHS01_...;`` in USER_DATA.
+"""
+
+from __future__ import annotations
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.util import duration
+
+from drillstring_sim.ros.qos import QosProfile
+from drillstring_sim.ros.typesupport import type_hash
+
+#: Cyclone's DDS_INFINITY (ns).
+INFINITE = duration(infinite=True)
+#: Cyclone's DDS_LENGTH_UNLIMITED.
+UNLIMITED = -1
+#: Participant USER_DATA the RMWs publish (the default security enclave).
+PARTICIPANT_USER_DATA = b"enclave=/;"
+
+
+def participant_qos() -> Qos:
+    """Participant QoS: USER_DATA ``enclave=/;``, as rmw sets for the default enclave."""
+    return Qos(Policy.Userdata(PARTICIPANT_USER_DATA))
+
+
+def history_policy(profile: QosProfile) -> Policy.History.KeepLast | Policy.History.KeepAll:
+    """KEEP_LAST(depth) or KEEP_ALL."""
+    if profile.history == "keep_all":
+        return Policy.History.KeepAll
+    return Policy.History.KeepLast(profile.depth)
+
+
+def endpoint_qos(profile: QosProfile, type_name: str) -> Qos:
+    """Reader/writer QoS for ``profile`` on a topic of ROS type ``type_name``.
+
+    Parameters
+    ----------
+    profile : QosProfile
+        One of the profiles in :mod:`drillstring_sim.ros.qos` (or an equivalent one).
+    type_name : str
+        ROS type name; its REP-2011 hash goes into USER_DATA.
+    """
+    history = history_policy(profile)
+    policies = [
+        history,
+        Policy.Reliability.Reliable(max_blocking_time=INFINITE)
+        if profile.reliability == "reliable"
+        else Policy.Reliability.BestEffort,
+        Policy.Liveliness.Automatic(lease_duration=INFINITE),
+        Policy.WriterDataLifecycle(autodispose=False),
+        # XCDR1 only: Jazzy's RMWs never match an endpoint that offers XCDR2
+        Policy.DataRepresentation(use_cdrv0_representation=True),
+        Policy.Userdata(f"typehash={type_hash(type_name)};".encode("ascii")),
+    ]
+    if profile.durability == "transient_local":
+        policies += [
+            Policy.Durability.TransientLocal,
+            Policy.DurabilityService(
+                cleanup_delay=0,
+                history=history,
+                max_samples=UNLIMITED,
+                max_instances=UNLIMITED,
+                max_samples_per_instance=UNLIMITED,
+            ),
+        ]
+    else:
+        policies.append(Policy.Durability.Volatile)
+    return Qos(*policies)

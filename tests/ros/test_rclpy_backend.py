@@ -1,0 +1,257 @@
+"""The rclpy backend.
+
+The field-by-field converter it uses is generic, so it is checked here against ``rosbags``'
+generated classes (real ROS message dataclasses with the same field names), down to the CDR
+bytes. Everything that needs rclpy itself skips without a sourced ROS 2 Jazzy install; those
+tests also check the DDS backend from a real ROS 2 node's point of view (graph, type hashes,
+data both ways).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+
+from drillstring_sim.errors import ParameterError
+from drillstring_sim.ros import msgs, qos
+from drillstring_sim.ros.rclpy_backend import MessageConverter
+
+ROOT = Path(__file__).resolve().parents[2]
+TS = get_typestore(Stores.ROS2_JAZZY)
+RCLPY_SKIP_REASON = "rclpy not importable: no sourced ROS 2 Jazzy install"
+DOMAIN = 201 + os.getpid() % 30  # away from the DDS tests' 1..200
+
+SAMPLES = [
+    msgs.Float64(data=-0.5),
+    msgs.Bool(data=True),
+    msgs.Clock(clock=msgs.Time(sec=5, nanosec=6)),
+    msgs.JointState(
+        header=msgs.Header(stamp=msgs.Time(sec=1, nanosec=2), frame_id="rig"),
+        name=["rotary_table", "bit"],
+        position=[0.25, -1.0],
+        velocity=[5.0, 0.0],
+        effort=[1.5e4, -2.0e3],
+    ),
+    msgs.DiagnosticArray(
+        header=msgs.Header(stamp=msgs.Time(sec=3, nanosec=0), frame_id=""),
+        status=[
+            msgs.DiagnosticStatus(
+                level=msgs.DiagnosticStatus.ERROR,
+                name="plant",
+                message="bad WOB",
+                hardware_id="sim",
+                values=[msgs.KeyValue(key="wob", value="nan")],
+            )
+        ],
+    ),
+]  # (rmw_dds_common types are rmw's business on the rclpy side: not converted there)
+
+
+@pytest.fixture
+def rosbags_converter():
+    return MessageConverter(
+        lambda name: TS.types[name],
+        byte_as_bytes=False,  # rosbags keeps ROS 'byte' as int; rclpy uses bytes of length 1
+        float_sequence=lambda v: np.asarray(v, dtype=np.float64),
+    )
+
+
+@pytest.mark.parametrize("msg", SAMPLES, ids=lambda m: type(m).__name__)
+def test_converter_round_trips_through_real_ros_classes(rosbags_converter, msg):
+    type_name = msgs.type_name_of(msg)
+    foreign = rosbags_converter.to_foreign(msg)
+    assert type(foreign) is TS.types[type_name]
+    # same content, proven by the independent encoder producing our bytes
+    assert bytes(TS.serialize_cdr(foreign, type_name)) == msgs.encode(msg)
+    assert rosbags_converter.from_foreign(foreign, type(msg)) == msg
+
+
+def test_converter_byte_fields_as_rclpy_holds_them():
+    conv = MessageConverter(lambda name: TS.types[name], float_sequence=list)
+    status = msgs.DiagnosticStatus(level=msgs.DiagnosticStatus.STALE, name="x")
+    foreign = conv.to_foreign(status)
+    assert foreign.level == b"\x03"
+    assert conv.from_foreign(foreign, msgs.DiagnosticStatus) == status
+
+
+def test_converter_normalizes_numpy_scalars_from_foreign(rosbags_converter):
+    foreign = TS.types["builtin_interfaces/msg/Time"](sec=np.int32(4), nanosec=np.uint32(9))
+    back = rosbags_converter.from_foreign(foreign, msgs.Time)
+    assert back == msgs.Time(sec=4, nanosec=9) and type(back.sec) is int
+
+
+# --- with rclpy -----------------------------------------------------------------------------
+
+
+@pytest.fixture
+def rclpy_transport(monkeypatch):
+    pytest.importorskip("rclpy", reason=RCLPY_SKIP_REASON)
+    # a DDS-backend peer applies loopback-only discovery; make the ROS side do the same
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from drillstring_sim.ros.rclpy_backend import RclpyTransport
+
+    with RclpyTransport(domain_id=DOMAIN) as transport:
+        yield transport
+
+
+def spin_for(transport, seconds: float) -> int:
+    return transport.spin_until(time.monotonic() + seconds)
+
+
+@pytest.mark.rclpy
+def test_rclpy_round_trip_with_rig_messages(rclpy_transport):
+    node = rclpy_transport.create_node("echo", "drillstring")
+    assert node.fully_qualified_name == "/drillstring/echo"
+    got = []
+    for msg in SAMPLES:
+        type_name = msgs.type_name_of(msg)
+        topic = "t_" + type(msg).__name__.lower()
+        node.create_subscription(topic, type_name, qos.DEFAULT, got.append)
+        pub = node.create_publisher(topic, type_name, qos.DEFAULT)
+        assert pub.topic == f"/drillstring/{topic}"
+        assert pub.wait_for_subscribers(1, 10.0)
+        pub.publish(msg)
+        deadline = time.monotonic() + 5
+        while msg not in got and time.monotonic() < deadline:
+            spin_for(rclpy_transport, 0.05)
+        assert got[-1] == msg
+    with pytest.raises(ParameterError, match="sends std_msgs/msg/Float64"):
+        node.create_publisher("f", "std_msgs/msg/Float64", qos.DEFAULT).publish(SAMPLES[1])
+
+
+@pytest.mark.rclpy
+def test_rclpy_qos_mapping():
+    pytest.importorskip("rclpy", reason=RCLPY_SKIP_REASON)
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+    from drillstring_sim.ros.rclpy_backend import rclpy_qos
+
+    latched = rclpy_qos(qos.LATCHED)
+    assert latched.history == HistoryPolicy.KEEP_LAST and latched.depth == 1
+    assert latched.reliability == ReliabilityPolicy.RELIABLE
+    assert latched.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    sensor = rclpy_qos(qos.SENSOR_DATA)
+    assert sensor.reliability == ReliabilityPolicy.BEST_EFFORT and sensor.depth == 5
+
+
+@pytest.mark.rclpy
+def test_rclpy_interrupt_and_callback_errors(rclpy_transport):
+    node = rclpy_transport.create_node("n")
+
+    def boom(msg):
+        raise RuntimeError("bug in node code")
+
+    node.create_subscription("/boom", "std_msgs/msg/Float64", qos.DEFAULT, boom)
+    pub = node.create_publisher("/boom", "std_msgs/msg/Float64", qos.DEFAULT)
+    assert pub.wait_for_subscribers(1, 10.0)
+    pub.publish(msgs.Float64(data=1.0))
+    with pytest.raises(RuntimeError, match="bug in node code"):
+        spin_for(rclpy_transport, 5.0)
+    timer = threading.Timer(0.1, rclpy_transport.interrupt)
+    timer.start()
+    t0 = time.monotonic()
+    spin_for(rclpy_transport, 20.0)
+    assert time.monotonic() - t0 < 5.0
+    timer.join()
+
+
+DDS_PUBLISHER_CHILD = """
+import sys
+from drillstring_sim.ros import msgs, qos
+from drillstring_sim.ros.transport import create_transport
+with create_transport("dds") as t:
+    node = t.create_node("plant", "/drillstring")
+    pub = node.create_publisher("bit_velocity", "std_msgs/msg/Float64", qos.DEFAULT)
+    print("ready", flush=True)
+    while not sys.stdin.closed and sys.stdin.readline().strip() == "pub":
+        pub.publish(msgs.Float64(data=42.0))
+"""
+
+
+@pytest.mark.rclpy
+@pytest.mark.dds
+@pytest.mark.timeout(60)
+def test_ros_node_sees_dds_backend_node_and_its_data(rclpy_transport):
+    env = {k: v for k, v in os.environ.items() if k != "CYCLONEDDS_URI"}
+    env.update(ROS_DOMAIN_ID=str(DOMAIN), PYTHONPATH=str(ROOT))
+    child = subprocess.Popen(
+        [sys.executable, "-c", DDS_PUBLISHER_CHILD],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        node = rclpy_transport.create_node("listener")
+        got = []
+        node.create_subscription(
+            "/drillstring/bit_velocity", "std_msgs/msg/Float64", qos.DEFAULT, got.append
+        )
+        rcl = node.rclpy_node
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not got:
+            child.stdin.write("pub\n")
+            child.stdin.flush()
+            spin_for(rclpy_transport, 0.1)
+        assert got and got[-1] == msgs.Float64(data=42.0)
+        # the ROS graph (rmw_dds_common) knows the DDS-backend node and its publisher
+        assert ("plant", "/drillstring") in rcl.get_node_names_and_namespaces()
+        (info,) = rcl.get_publishers_info_by_topic("/drillstring/bit_velocity")
+        assert (info.node_name, info.node_namespace) == ("plant", "/drillstring")
+        assert info.topic_type == "std_msgs/msg/Float64"
+        assert str(info.topic_type_hash) == (
+            "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"
+        )
+    finally:
+        child.stdin.close()
+        child.wait(timeout=10)
+
+
+DDS_SUBSCRIBER_CHILD = """
+import json, time
+from drillstring_sim.ros import msgs, qos
+from drillstring_sim.ros.transport import create_transport
+with create_transport("dds") as t:
+    node = t.create_node("controller", "/drillstring")
+    node.create_subscription("wob", "std_msgs/msg/Float64", qos.DEFAULT,
+                             lambda m: print(json.dumps(m.data), flush=True))
+    print("ready", flush=True)
+    t.spin_until(time.monotonic() + 30)
+"""
+
+
+@pytest.mark.rclpy
+@pytest.mark.dds
+@pytest.mark.timeout(60)
+def test_dds_backend_receives_from_ros_node(rclpy_transport):
+    env = {k: v for k, v in os.environ.items() if k != "CYCLONEDDS_URI"}
+    env.update(ROS_DOMAIN_ID=str(DOMAIN), PYTHONPATH=str(ROOT))
+    child = subprocess.Popen(
+        [sys.executable, "-c", DDS_SUBSCRIBER_CHILD], stdout=subprocess.PIPE, text=True, env=env
+    )
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        node = rclpy_transport.create_node("driller", "/drillstring")
+        pub = node.create_publisher("wob", "std_msgs/msg/Float64", qos.DEFAULT)
+        assert pub.wait_for_subscribers(1, 20.0)
+        lines: list[str] = []
+        reader = threading.Thread(target=lambda: lines.append(child.stdout.readline()))
+        reader.start()
+        deadline = time.monotonic() + 20
+        while reader.is_alive() and time.monotonic() < deadline:
+            pub.publish(msgs.Float64(data=1.25e4))
+            reader.join(0.1)
+        assert lines and json.loads(lines[0]) == 1.25e4
+    finally:
+        child.kill()
+        child.wait(timeout=10)
