@@ -41,6 +41,9 @@ CONTROLLER_ENABLE = TopicSpec("controller/enable", "std_msgs/msg/Bool", LATCHED)
 CONTROLLER_STATE = TopicSpec("controller/state", "std_msgs/msg/Float64MultiArray", DEFAULT)
 CLOCK_TOPIC = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", CLOCK)
 DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DEFAULT)
+#: Lockstep peers (the launcher) ack sample t_k: header stamp = t_k, frame_id = peer name.
+#: Infrastructure of the lockstep clock, so not in :data:`ALL_TOPICS`.
+LOCKSTEP_ACK = TopicSpec("lockstep/ack", "std_msgs/msg/Header", DEFAULT)
 
 #: What ``drillstring-sim`` writes: exactly what a recording of the live rig's plant holds.
 PLANT_OUTPUTS = (JOINT_STATES, TABLE_VELOCITY, BIT_VELOCITY, TABLE_TORQUE, WOB)

@@ -36,10 +36,13 @@ __all__ = [
     "DiagnosticArray",
     "DiagnosticStatus",
     "Float64",
+    "Float64MultiArray",
     "Gid",
     "Header",
     "JointState",
     "KeyValue",
+    "MultiArrayDimension",
+    "MultiArrayLayout",
     "NodeEntitiesInfo",
     "ParticipantEntitiesInfo",
     "Time",
@@ -95,6 +98,34 @@ class Bool(IdlStruct, typename="std_msgs::msg::dds_::Bool_"):
     """``std_msgs/msg/Bool``."""
 
     data: bool = False
+
+
+@final
+@dataclass
+class MultiArrayDimension(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
+    """``std_msgs/msg/MultiArrayDimension``: a ``label``, ``size`` and ``stride`` (uint32)."""
+
+    label: str = ""
+    size: types.uint32 = 0
+    stride: types.uint32 = 0
+
+
+@final
+@dataclass
+class MultiArrayLayout(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayLayout_"):
+    """``std_msgs/msg/MultiArrayLayout``: dimensions, then ``data_offset`` (uint32)."""
+
+    dim: types.sequence[MultiArrayDimension] = field(default_factory=list)
+    data_offset: types.uint32 = 0
+
+
+@final
+@dataclass
+class Float64MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
+    """``std_msgs/msg/Float64MultiArray``: a ``layout`` and ``float64[] data``."""
+
+    layout: MultiArrayLayout = field(default_factory=MultiArrayLayout)
+    data: types.sequence[types.float64] = field(default_factory=list)
 
 
 # --- sensor_msgs / rosgraph_msgs ----------------------------------------------------------------
@@ -197,6 +228,9 @@ MESSAGE_TYPES: dict[str, type[IdlStruct]] = {
     "std_msgs/msg/Header": Header,
     "std_msgs/msg/Float64": Float64,
     "std_msgs/msg/Bool": Bool,
+    "std_msgs/msg/MultiArrayDimension": MultiArrayDimension,
+    "std_msgs/msg/MultiArrayLayout": MultiArrayLayout,
+    "std_msgs/msg/Float64MultiArray": Float64MultiArray,
     "sensor_msgs/msg/JointState": JointState,
     "rosgraph_msgs/msg/Clock": Clock,
     "diagnostic_msgs/msg/KeyValue": KeyValue,

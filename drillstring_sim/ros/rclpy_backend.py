@@ -197,6 +197,15 @@ class RclpyPublisher(Publisher):
     def matched_count(self) -> int:
         return 0 if self._closed else self._pub.get_subscription_count()
 
+    def wait_for_acks(self, timeout_s: float) -> bool:
+        if self._closed:
+            raise TransportError(f"publisher on {self.topic!r} is closed")
+        from rclpy.duration import Duration
+
+        return bool(
+            self._pub.wait_for_all_acked(Duration(nanoseconds=max(0, int(timeout_s * 1e9))))
+        )
+
     def close(self) -> None:
         if self._closed:
             return

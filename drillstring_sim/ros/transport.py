@@ -126,6 +126,24 @@ class Publisher(ABC):
             time.sleep(0.002)
 
     @abstractmethod
+    def wait_for_acks(self, timeout_s: float) -> bool:
+        """Block until every matched reliable subscription acknowledged all data sent so far.
+
+        A latched value or a lockstep event is then in the subscribers' caches: the next
+        spin of a subscriber will deliver it.
+
+        Parameters
+        ----------
+        timeout_s : float
+            Longest wait, s.
+
+        Returns
+        -------
+        bool
+            True if acknowledged in time (also with no matched subscriptions), False on timeout.
+        """
+
+    @abstractmethod
     def close(self) -> None:
         """Destroy the publisher; idempotent."""
 

@@ -595,6 +595,50 @@ def test_local_round_trip_counts_callbacks(ros, local):
     assert got[-1].data == 9.0, "a closed subscription must not call back"
 
 
+ACKER_CHILD = f"""
+import json, time
+from drillstring_sim.ros import qos
+from drillstring_sim.ros.transport import create_transport
+with create_transport("dds", domain_id={LOCAL_DOMAIN}) as t:
+    n = t.create_node("acker")
+    n.create_subscription("/acks", "std_msgs/msg/Float64", qos.DEFAULT, lambda m: None)
+    print(json.dumps({{"ready": True}}), flush=True)
+    end = time.monotonic() + 30
+    while time.monotonic() < end:
+        t.spin_once(0.1)
+"""
+
+
+def test_wait_for_acks_true_when_acknowledged_false_on_timeout(ros, local):
+    import signal
+
+    node = local.create_node("acked")
+    pub = node.create_publisher("/acks", "std_msgs/msg/Float64", ros.qos.DEFAULT)
+    assert pub.wait_for_acks(0.5)  # nothing sent, nobody matched
+    child = Child(ACKER_CHILD)
+    try:
+        child.expect(lambda m: m.get("ready"), 20, "ready")
+        assert pub.wait_for_subscribers(1, 20.0)
+        time.sleep(0.3)
+        pub.publish(ros.msgs.Float64(data=1.0))
+        assert pub.wait_for_acks(5.0)
+        os.kill(child.proc.pid, signal.SIGSTOP)  # a reader that cannot answer
+        try:
+            pub.publish(ros.msgs.Float64(data=2.0))
+            t0 = time.monotonic()
+            assert pub.wait_for_acks(0.3) is False
+            assert time.monotonic() - t0 >= 0.25
+        finally:
+            os.kill(child.proc.pid, signal.SIGCONT)
+        assert pub.wait_for_acks(5.0)
+    finally:
+        child.proc.kill()
+        child.proc.wait()
+    pub.close()
+    with pytest.raises(TransportError, match="closed"):
+        pub.wait_for_acks(0.1)
+
+
 def test_spin_until_returns_promptly_with_small_overhead(local):
     local.create_node("idle")
     lateness = []

@@ -101,6 +101,29 @@ CASES = [
             "effort": [],
         },
     ),
+    (  # controller/state: the labels of the entries live in the one dimension's label
+        "std_msgs/msg/Float64MultiArray",
+        msgs.Float64MultiArray(
+            layout=msgs.MultiArrayLayout(
+                dim=[msgs.MultiArrayDimension(label="stamp,command", size=2, stride=2)],
+                data_offset=0,
+            ),
+            data=[33.01, -6.5e3],
+        ),
+        RB["std_msgs/msg/Float64MultiArray"](
+            layout=RB["std_msgs/msg/MultiArrayLayout"](
+                dim=[RB["std_msgs/msg/MultiArrayDimension"](label="stamp,command", size=2,
+                                                          stride=2)],
+                data_offset=0,
+            ),
+            data=np.array([33.01, -6.5e3], dtype=F64),
+        ),
+        {
+            "layout": {"dim": [{"label": "stamp,command", "size": 2, "stride": 2}],
+                       "data_offset": 0},
+            "data": [33.01, -6.5e3],
+        },
+    ),
     (
         "diagnostic_msgs/msg/DiagnosticArray",
         msgs.DiagnosticArray(

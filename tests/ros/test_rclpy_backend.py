@@ -32,6 +32,12 @@ DOMAIN = 201 + os.getpid() % 30  # away from the DDS tests' 1..200
 
 SAMPLES = [
     msgs.Float64(data=-0.5),
+    msgs.Float64MultiArray(
+        layout=msgs.MultiArrayLayout(
+            dim=[msgs.MultiArrayDimension(label="a,b", size=2, stride=2)], data_offset=0
+        ),
+        data=[1.5, -2.0],
+    ),
     msgs.Bool(data=True),
     msgs.Clock(clock=msgs.Time(sec=5, nanosec=6)),
     msgs.JointState(
@@ -124,6 +130,7 @@ def test_rclpy_round_trip_with_rig_messages(rclpy_transport):
         while msg not in got and time.monotonic() < deadline:
             spin_for(rclpy_transport, 0.05)
         assert got[-1] == msg
+        assert pub.wait_for_acks(5.0)
     with pytest.raises(ParameterError, match="sends std_msgs/msg/Float64"):
         node.create_publisher("f", "std_msgs/msg/Float64", qos.DEFAULT).publish(SAMPLES[1])
 

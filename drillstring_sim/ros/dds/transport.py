@@ -150,6 +150,18 @@ class DdsPublisher(Publisher):
             return 0
         return self._writer.get_publication_matched_status().current_count
 
+    def wait_for_acks(self, timeout_s: float) -> bool:
+        if self._closed:
+            raise TransportError(f"publisher on {self.topic!r} is closed")
+        # DataWriter.wait_for_acks raises AttributeError on timeout in cyclonedds 11.0.1
+        # (it compares with a name the Exception class lacks): call the C layer it wraps
+        ret = self._writer._wait_for_acks(self._writer._ref, max(0, int(timeout_s * 1e9)))
+        if ret == 0:
+            return True
+        if ret == DDSException.DDS_RETCODE_TIMEOUT:
+            return False
+        raise TransportError(f"DDS wait for acks on {self.topic!r} failed: {DDSException(ret)}")
+
     def close(self) -> None:
         if self._closed:
             return

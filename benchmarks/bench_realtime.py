@@ -1,0 +1,219 @@
+"""Real-time rig benchmark: plant (1 kHz physics) and PD controller (100 Hz) over DDS.
+
+Runs, in one go and on the same machine:
+
+1. the floor: a raw Cyclone DDS ping-pong between two Python processes
+   (``benchmarks/dds_pingpong.py``), round trip in microseconds, back to back and paced at
+   one ping per 10 ms (the rig's rhythm: every round trip then starts from idle processes);
+2. the rig in ``wall`` mode for ``--seconds`` (default 60): ``drillstring-plant`` with a
+   1 ms physics step and a 10 ms publish period, ``drillstring-controller`` (PD law on),
+   both as separate processes on loopback.
+
+Reported: physics deadline misses (steps finishing after their real-time deadline),
+measurement-to-command latency p50/p99/max (the plant's clock: joint_states k written ->
+the command computed from it received), CPU per node (user + system time of each process
+over the run, from ``os.wait4``), and the ratio of the latency p99 to each floor's p99.
+Target: zero misses, latency p99 within 2x the floor's round-trip p99.
+
+Usage::
+
+    python benchmarks/bench_realtime.py --seconds 60
+    python benchmarks/bench_realtime.py --seconds 20 --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+for p in (ROOT, ROOT / "benchmarks"):
+    if str(p) not in sys.path:
+        sys.path.insert(0, str(p))
+
+import dds_pingpong
+from dds_pingpong import run_pingpong
+
+PAPER = ROOT / "config" / "paper.yaml"
+
+
+def _env(domain_id: int) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "CYCLONEDDS_URI"}
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+def _wait_rusage(p: subprocess.Popen, timeout: float) -> tuple[int, float]:
+    """Exit status and CPU seconds (user + system) of a child, reaped with ``os.wait4``."""
+    deadline = time.monotonic() + timeout
+    while True:
+        pid, status, ru = os.wait4(p.pid, os.WNOHANG)
+        if pid == p.pid:
+            p.returncode = os.waitstatus_to_exitcode(status)
+            return p.returncode, ru.ru_utime + ru.ru_stime
+        if time.monotonic() > deadline:
+            p.kill()
+        time.sleep(0.05)
+
+
+def run_paced_pingpong(period_s: float, samples: int, domain_id: int) -> dict:
+    """The same raw ping-pong as :func:`dds_pingpong.run_pingpong`, one ping every
+    ``period_s`` (the rig's 100 Hz rhythm): between pings both processes sleep, so every round
+    trip pays the wake-up of idle processes (and, on a VM, of idle vCPUs), as the rig does."""
+    import math
+
+    child = subprocess.Popen(
+        [sys.executable, str(ROOT / "benchmarks" / "dds_pingpong.py"), "--role", "pong",
+         "--domain-id", str(domain_id)], env=_env(domain_id))
+    try:
+        _keep, reader, writer, waitset = dds_pingpong._endpoints(
+            domain_id, reader_topic=dds_pingpong.PONG, writer_topic=dds_pingpong.PING)
+        deadline = time.monotonic() + 20
+        while True:  # matched both ways, and one echo back
+            if time.monotonic() > deadline:
+                raise RuntimeError("paced ping-pong: no echo within 20 s")
+            if (writer.get_publication_matched_status().current_count
+                    and reader.get_subscription_matched_status().current_count):
+                writer.write(dds_pingpong.Float64(0.5))
+                if waitset.wait(100_000_000) and 0.5 in dds_pingpong._valid(reader.take(N=100)):
+                    break
+            else:
+                time.sleep(0.005)
+        rtt: list[float] = []
+        t_next = time.monotonic()
+        for i in range(samples):
+            t_next += period_s
+            time.sleep(max(0.0, t_next - time.monotonic()))
+            t0 = time.perf_counter_ns()
+            writer.write(dds_pingpong.Float64(float(i)))
+            while float(i) not in dds_pingpong._valid(reader.take(N=100)):
+                if not waitset.wait(2_000_000_000):
+                    raise RuntimeError(f"paced round trip {i} timed out")
+            rtt.append((time.perf_counter_ns() - t0) / 1000.0)
+        writer.write(dds_pingpong.Float64(dds_pingpong.STOP))
+        child.wait(timeout=10)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    rtt.sort()
+
+    def pct(q: float) -> float:
+        return rtt[min(len(rtt) - 1, max(0, math.ceil(q / 100 * len(rtt)) - 1))]
+
+    return {"period_s": period_s, "samples": samples, "p50_us": pct(50), "p99_us": pct(99),
+            "max_us": rtt[-1]}
+
+
+def run_rig(seconds: float, domain_id: int, rt_priority: int = 0) -> dict:
+    """Run plant + controller in wall mode for ``seconds``; their figures as a dict."""
+    env = _env(domain_id)
+    with tempfile.TemporaryDirectory(prefix="bench-rt-") as tmp:
+        stats = Path(tmp) / "plant.json"
+        ros = ["--rt-priority", str(rt_priority), "--ros-args", "--params-file", str(PAPER)]
+        ctl = subprocess.Popen(
+            [sys.executable, "-m", "drillstring_control.nodes.controller", *ros,
+             "-p", "t_on:=0.0"], env=env, stderr=subprocess.DEVNULL)
+        t0 = time.monotonic()
+        plant = subprocess.Popen(
+            [sys.executable, "-m", "drillstring_sim.nodes.plant", "--time-mode", "wall",
+             "--duration", repr(float(seconds)), "--wait-subscribers", "1", "--stats",
+             str(stats), *ros, "-p", "physics_step:=0.001", "-p", "publish_period:=0.01"],
+            env=env, stderr=subprocess.DEVNULL)
+        code_p, cpu_p = _wait_rusage(plant, seconds + 60)
+        wall = time.monotonic() - t0
+        ctl.send_signal(signal.SIGTERM)
+        code_c, cpu_c = _wait_rusage(ctl, 15)
+        if code_p != 0 or code_c != 0:
+            raise RuntimeError(f"plant exited {code_p}, controller {code_c}")
+        s = json.loads(stats.read_text())
+    steps = round(seconds / 0.001)
+    return {
+        "seconds": seconds,
+        "rt_priority": rt_priority,
+        "physics_steps": steps,
+        "samples": s["latency_samples"],
+        "deadline_misses": s["overruns"],
+        "watchdog_trips": s["watchdog_trips"],
+        "commands": s["commands"],
+        "latency_p50_us": s["latency_p50_us"],
+        "latency_p99_us": s["latency_p99_us"],
+        "latency_max_us": s["latency_max_us"],
+        # the plant process lives a little longer than the run (start-up, subscriber wait)
+        "cpu_plant_percent": 100.0 * cpu_p / wall,
+        "cpu_controller_percent": 100.0 * cpu_c / wall,
+        "wall_s": wall,
+    }
+
+
+def format_table(floor: dict, paced: dict, rig: dict) -> str:
+    ratio = rig["latency_p99_us"] / floor["p99_us"]
+    ratio_paced = rig["latency_p99_us"] / paced["p99_us"]
+    rows = [
+        ("raw DDS ping-pong, back to back (floor)", f"{floor['p50_us']:.0f}",
+         f"{floor['p99_us']:.0f}", f"{floor['max_us']:.0f}"),
+        ("raw DDS ping-pong, one per 10 ms", f"{paced['p50_us']:.0f}", f"{paced['p99_us']:.0f}",
+         f"{paced['max_us']:.0f}"),
+        ("rig: joint_states -> table_torque", f"{rig['latency_p50_us']:.0f}",
+         f"{rig['latency_p99_us']:.0f}", f"{rig['latency_max_us']:.0f}"),
+    ]
+    w = max(len(r[0]) for r in rows)
+    out = [f"{'latency (us)':<{w}}  {'p50':>7}  {'p99':>7}  {'max':>7}"]
+    out += [f"{a:<{w}}  {b:>7}  {c:>7}  {d:>7}" for a, b, c, d in rows]
+    out += [
+        "",
+        (f"wall mode, {rig['seconds']:g} s, 1 kHz physics / 100 Hz control, "
+         f"SCHED_FIFO {rig['rt_priority'] or 'off'}"),
+        f"physics deadline misses   {rig['deadline_misses']} of {rig['physics_steps']} steps",
+        f"commands received         {rig['commands']} (watchdog trips {rig['watchdog_trips']})",
+        (f"CPU plant / controller    {rig['cpu_plant_percent']:.1f} % / "
+         f"{rig['cpu_controller_percent']:.1f} % of one core"),
+        (f"latency p99 / floor p99   {ratio:.2f} back to back, {ratio_paced:.2f} paced "
+         "(target <= 2)"),
+        (f"target met                {rig['deadline_misses'] == 0 and ratio <= 2.0} "
+         f"(back-to-back floor), {rig['deadline_misses'] == 0 and ratio_paced <= 2.0} (paced)"),
+    ]
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--seconds", type=float, default=60.0, help="rig run length (default 60)")
+    p.add_argument("--pingpong-samples", type=int, default=3000)
+    p.add_argument("--paced-samples", type=int, default=1000, help="paced floor: 10 ms apart")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                   help="run plant and controller with SCHED_FIFO priority N (default 0: off)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    args = p.parse_args(argv)
+    if not args.seconds > 0:
+        p.error("--seconds must be > 0")
+    base = random.SystemRandom().randint(201, 230)
+    try:
+        floor = run_pingpong(args.pingpong_samples, 200, domain_id=base)
+        paced = run_paced_pingpong(0.01, args.paced_samples, base + 2)
+        rig = run_rig(args.seconds, base + 1, args.rt_priority)
+    except (RuntimeError, ValueError) as e:
+        print(f"bench_realtime: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    if args.json:
+        print(json.dumps({"floor": floor, "floor_paced": paced, "rig": rig,
+                          "p99_ratio": rig["latency_p99_us"] / floor["p99_us"],
+                          "p99_ratio_paced": rig["latency_p99_us"] / paced["p99_us"]}, indent=2))
+    else:
+        print(format_table(floor, paced, rig))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

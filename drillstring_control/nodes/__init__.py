@@ -1,0 +1,1 @@
+"""ROS 2 node of the controller: ``drillstring-controller`` (node ``drillstring_controller``)."""

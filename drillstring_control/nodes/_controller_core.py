@@ -1,0 +1,163 @@
+"""The controller node's logic without a transport: measurement and time in, command out.
+
+:class:`ControllerCore` evaluates a :class:`~drillstring_control.base.Controller` once per
+measurement, with the measurement's own time stamp as ``t`` (so a lockstep run computes
+exactly what the offline sampled simulator computes), and handles the run-time switch of
+``controller/enable``:
+
+- no enable message yet: the law as configured (the PD law switches itself on at ``t_on``);
+- ``true``: the law on, from the next command;
+- ``false``: open loop, the constant ``u0`` (saturated as the law would be).
+
+Both switched branches use :meth:`Controller.on_interval`, the same code path the offline
+simulator evaluates on either side of ``t_on``, so the floats are identical.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from drillstring_control.base import Controller, Measurement
+
+#: Labels of the ``controller/state`` entries, in order.
+STATE_FIELDS = ("stamp", "reference", "feedback", "error", "command", "enabled")
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One command and the state that explains it.
+
+    Attributes
+    ----------
+    t : float, s            measurement time stamp
+    reference : float, rad/s   desired speed vd (NaN for laws without one)
+    feedback : float, rad/s    measured bit speed
+    error : float, rad/s       reference - feedback
+    command : float, N·m       table torque
+    enabled : bool             whether the closed-loop law produced the command
+    """
+
+    t: float
+    reference: float
+    feedback: float
+    error: float
+    command: float
+    enabled: bool
+
+    def as_array(self) -> list[float]:
+        """Values in :data:`STATE_FIELDS` order (enabled as 1.0 / 0.0)."""
+        return [self.t, self.reference, self.feedback, self.error, self.command,
+                1.0 if self.enabled else 0.0]
+
+
+def measurement_from_joint_state(position: Sequence[float], velocity: Sequence[float]
+                                 ) -> Measurement:
+    """Table (first joint) and bit (last joint) angle and speed from JointState arrays.
+
+    Raises
+    ------
+    ValueError
+        If the arrays have fewer than 2 joints, different lengths, or non-finite values.
+    """
+    if len(position) < 2 or len(position) != len(velocity):
+        raise ValueError(
+            f"joint_states needs >= 2 joints with as many velocities, got {len(position)} "
+            f"positions and {len(velocity)} velocities"
+        )
+    m = Measurement(position[0], position[-1], velocity[0], velocity[-1])
+    if not all(math.isfinite(v) for v in m):
+        raise ValueError(f"joint_states has non-finite table/bit values {tuple(m)}")
+    return m
+
+
+class ControllerCore:
+    """A controller with the enable switch, evaluated once per measurement.
+
+    Parameters
+    ----------
+    controller : Controller
+
+    Attributes
+    ----------
+    enabled : bool or None
+        The last ``controller/enable`` value, None before any.
+    counts : dict of str to int
+        ``measurements``, ``rejected_measurements``, ``enable_messages``.
+    logs : list of (int, str)
+        Log records for the adapter (once per incident).
+    """
+
+    def __init__(self, controller: Controller) -> None:
+        self.ctrl = controller
+        self.enabled: bool | None = None
+        self.t_prev: float | None = None
+        self.last: ControlOutput | None = None
+        self.counts = {"measurements": 0, "rejected_measurements": 0, "enable_messages": 0}
+        self.logs: list[tuple[int, str]] = []
+        self._bad_run = 0
+        self._on = controller.on_interval(math.inf)
+        self._off = controller.on_interval(-math.inf)
+
+    @property
+    def reference(self) -> float:
+        vd = getattr(self.ctrl, "vd", None)
+        return math.nan if vd is None else float(vd)
+
+    def on_enable(self, flag: bool) -> None:
+        """``controller/enable``: applies from the next command."""
+        self.counts["enable_messages"] += 1
+        flag = bool(flag)
+        if flag != self.enabled:
+            self._log(logging.INFO, "controller enabled" if flag
+                      else "controller disabled (open loop, u0)")
+        self.enabled = flag
+
+    def _active(self, t: float) -> bool:
+        if self.enabled is not None:
+            return self.enabled
+        bps = self.ctrl.breakpoints()
+        return bool(bps) and t >= bps[0]
+
+    def step(self, t: float, m: Measurement) -> ControlOutput:
+        """The command for measurement ``m`` taken at time ``t`` (s)."""
+        self.counts["measurements"] += 1
+        if self._bad_run:
+            self._log(logging.INFO, f"measurements valid again after {self._bad_run} rejected")
+            self._bad_run = 0
+        if self.enabled is None:
+            dt = 0.0 if self.t_prev is None else t - self.t_prev
+            if dt < 0:  # the plant restarted: start afresh
+                self.ctrl.reset()
+                dt = 0.0
+            u = self.ctrl.update(t, dt, m)
+        elif self.enabled:
+            u = self._on(t, m)
+        else:
+            u = self._off(t, m)
+        self.t_prev = t
+        ref = self.reference
+        self.last = ControlOutput(t, ref, m.bit_speed, ref - m.bit_speed, u, self._active(t))
+        return self.last
+
+    def reject(self, t: float, reason: str) -> ControlOutput:
+        """A measurement that could not be used: hold the last command (u0 before any)."""
+        self.counts["rejected_measurements"] += 1
+        self._bad_run += 1
+        if self._bad_run == 1:
+            self._log(logging.WARNING, f"rejected measurement at t = {t:.3f} s: {reason}; "
+                      "holding the last command")
+        if self.last is not None:
+            u = self.last.command
+        else:
+            u = self._off(t, Measurement(0.0, 0.0, 0.0, 0.0))
+        return ControlOutput(t, self.reference, math.nan, math.nan, u, self._active(t))
+
+    def _log(self, level: int, text: str) -> None:
+        self.logs.append((level, text))
+
+    def drain_logs(self) -> list[tuple[int, str]]:
+        out, self.logs = self.logs, []
+        return out

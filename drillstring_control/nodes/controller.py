@@ -1,0 +1,173 @@
+"""Controller node ``drillstring_controller``: one table-torque command per measurement.
+
+Subscribes ``joint_states`` (sensor_msgs/JointState) and ``controller/enable`` (std_msgs/Bool,
+latched); publishes ``table_torque`` (std_msgs/Float64, N·m) once per joint_states message,
+and ``controller/state`` (std_msgs/Float64MultiArray; its layout's dimension label lists the
+entries: stamp s, reference rad/s, feedback rad/s, error rad/s, command N·m, enabled 0/1).
+
+The law's time is the joint_states header stamp (the plant's node time), in every time mode.
+``controller/enable`` true switches the law on from the next command, false returns to the
+open-loop torque u0. Pending enable messages are always applied before a measurement that
+arrived with them is used.
+
+Parameters (node key ``drillstring_controller``): controller (pd | constant), vd (rad/s),
+u0 (N·m), t_on (s, .inf = never), torque_limit (N·m, 0 = none), pd.k1, pd.k2, pd.k3, and
+use_sim_time (the node clock follows /clock; only used for logging here). Set them with
+``--ros-args --params-file FILE -p name:=value``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from drillstring_control.config import controller_from_params
+from drillstring_control.nodes._controller_core import (
+    STATE_FIELDS,
+    ControllerCore,
+    ControlOutput,
+    measurement_from_joint_state,
+)
+from drillstring_sim import topics
+from drillstring_sim.nodes._clock import SimClock
+from drillstring_sim.nodes._node_main import (
+    Stopper,
+    run_node,
+    set_rt_priority,
+    setup_logging,
+    startup,
+)
+from drillstring_sim.nodes._ros_args import parse_ros_args, split_generic
+from drillstring_sim.scenario import CONTROLLER_NODE
+
+PROG = "drillstring-controller"
+#: Longest wait for the plant's table_torque subscription before the first command (s).
+FIRST_MATCH_TIMEOUT_S = 5.0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                   help="run with SCHED_FIFO priority N (1..99; needs the privilege); 0 = off")
+    return p
+
+
+class ControllerNode:
+    """Wires a :class:`ControllerCore` to a transport node."""
+
+    def __init__(self, core: ControllerCore, node: Any, use_sim_time: bool,
+                 log: logging.Logger) -> None:
+        from drillstring_sim.ros import msgs
+
+        self.msgs, self.core, self.node, self.log = msgs, core, node, log
+        self.transport = node.transport
+        self.pending_enable: list[bool] = []
+        self.pending_js: list[Any] = []
+        self.clock = SimClock() if use_sim_time else None
+        self.first = True
+        sub = node.create_subscription
+        self.sub_enable = sub(topics.CONTROLLER_ENABLE.name, topics.CONTROLLER_ENABLE.type_name,
+                              topics.CONTROLLER_ENABLE.qos, self._on_enable)
+        self.sub_js = sub(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
+                          topics.JOINT_STATES.qos, self.pending_js.append)
+        if self.clock is not None:
+            sub(topics.CLOCK_TOPIC.name, topics.CLOCK_TOPIC.type_name, topics.CLOCK_TOPIC.qos,
+                lambda c: self.clock.on_clock(msgs.to_nanoseconds(c.clock)))
+        self.pub_cmd = node.create_publisher(topics.TABLE_TORQUE.name,
+                                             topics.TABLE_TORQUE.type_name,
+                                             topics.TABLE_TORQUE.qos)
+        self.pub_state = None
+        if topics.CONTROLLER_STATE.type_name in msgs.MESSAGE_TYPES:
+            self.pub_state = node.create_publisher(topics.CONTROLLER_STATE.name,
+                                                   topics.CONTROLLER_STATE.type_name,
+                                                   topics.CONTROLLER_STATE.qos)
+            self._layout = msgs.MultiArrayLayout(
+                dim=[msgs.MultiArrayDimension(label=",".join(STATE_FIELDS),
+                                              size=len(STATE_FIELDS), stride=len(STATE_FIELDS))],
+                data_offset=0,
+            )
+
+    def _on_enable(self, msg: Any) -> None:
+        self.pending_enable.append(bool(msg.data))
+
+    def _process(self) -> None:
+        # enable messages first: the transport does not promise an order between topics
+        for flag in self.pending_enable:
+            self.core.on_enable(flag)
+        self.pending_enable.clear()
+        batch = self.pending_js[:]
+        self.pending_js.clear()
+        for js in batch:
+            t = self.msgs.to_seconds(js.header.stamp)
+            try:
+                m = measurement_from_joint_state(js.position, js.velocity)
+            except ValueError as e:
+                out = self.core.reject(t, str(e))
+            else:
+                out = self.core.step(t, m)
+            self._publish(out)
+        for level, text in self.core.drain_logs():
+            self.log.log(level, text)
+
+    def _publish(self, out: ControlOutput) -> None:
+        if self.first:
+            self.first = False
+            if not self.pub_cmd.wait_for_subscribers(1, FIRST_MATCH_TIMEOUT_S):
+                self.log.warning("no table_torque subscriber yet; publishing anyway")
+        self.pub_cmd.publish(self.msgs.Float64(data=float(out.command)))
+        if self.pub_state is not None:
+            self.pub_state.publish(self.msgs.Float64MultiArray(layout=self._layout,
+                                                               data=out.as_array()))
+
+    def spin(self, stopper: Stopper) -> None:
+        spin = self.transport.spin_once
+        while not stopper.stopped:
+            spin(0.5)
+            if self.pending_js:
+                spin(0.0)  # anything that arrived with the measurement, enable included
+                self._process()
+            elif self.pending_enable:
+                self._process()
+
+
+def _body(argv: Sequence[str], stopper: Stopper) -> int:
+    ra = startup(lambda: parse_ros_args(argv))
+    args = build_parser().parse_args(ra.rest)
+    node_name = ra.node_name or CONTROLLER_NODE
+    namespace = ra.namespace or topics.DEFAULT_NAMESPACE
+
+    def config():
+        own, generic = split_generic(ra.parameters(node_name, namespace))
+        return controller_from_params(own, where=f"node {node_name}"), generic
+
+    ctrl, generic = startup(config)
+    log = setup_logging(node_name)
+    from drillstring_sim.ros.transport import create_transport
+
+    set_rt_priority(args.rt_priority, log)
+    transport = startup(lambda: create_transport(args.backend))
+    stopper.on_stop(transport.interrupt)
+    try:
+        node = transport.create_node(node_name, namespace)
+        cn = ControllerNode(ControllerCore(ctrl), node, bool(generic.get("use_sim_time")), log)
+        log.info("%s in %s: %r, backend %s", node_name, namespace, ctrl, transport.backend)
+        cn.spin(stopper)
+        log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))
+    finally:
+        transport.close()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    return run_node(PROG, lambda stopper: _body(argv, stopper))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

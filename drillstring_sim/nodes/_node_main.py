@@ -1,0 +1,100 @@
+"""What every rig node's ``main()`` shares: exit codes, clean signal handling, ack waits.
+
+- start-up errors (bad parameters, files, arguments) are one line on stderr and status 2;
+- SIGINT / SIGTERM ask the node to stop; it finishes its current step and exits 0;
+- run-time failures are one line on stderr and status 1.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import signal
+import sys
+from collections.abc import Callable
+from typing import Any
+
+from drillstring_sim.errors import DrillStringError
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class StartupError(DrillStringError, ValueError):
+    """A node cannot start: bad parameter, file or argument (exit status 2)."""
+
+
+class Stopper:
+    """A stop flag set by SIGINT/SIGTERM; wakes the transport's spin when set."""
+
+    def __init__(self) -> None:
+        self.stopped = False
+        self._wake: list[Callable[[], None]] = []
+
+    def on_stop(self, wake: Callable[[], None]) -> None:
+        """Call ``wake()`` (e.g. ``transport.interrupt``) when a stop is requested."""
+        self._wake.append(wake)
+
+    def stop(self, *_: object) -> None:
+        self.stopped = True
+        for wake in self._wake:
+            with contextlib.suppress(Exception):  # a closed transport must not break the handler
+                wake()
+
+    def install(self) -> None:
+        """Route SIGINT and SIGTERM to :meth:`stop` (main thread only)."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self.stop)
+
+
+def setup_logging(prog: str) -> logging.Logger:
+    """One stderr handler, ``[prog] LEVEL: message`` (as ``ros2 run`` output reads)."""
+    logging.basicConfig(
+        level=logging.INFO, format=f"[{prog}] %(levelname)s: %(message)s", stream=sys.stderr
+    )
+    return logging.getLogger(prog)
+
+
+def run_node(prog: str, body: Callable[[Stopper], int]) -> int:
+    """Run ``body(stopper)`` with the rig's exit-status conventions."""
+    stopper = Stopper()
+    stopper.install()
+    try:
+        return body(stopper)
+    except StartupError as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return EXIT_OK
+    except DrillStringError as e:
+        if stopper.stopped:  # e.g. rclpy's context shut down by the same signal
+            return EXIT_OK
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+def startup(fn: Callable[[], Any]) -> Any:
+    """Run a start-up step; any project or value error becomes a :class:`StartupError`."""
+    try:
+        return fn()
+    except StartupError:
+        raise
+    except (DrillStringError, ValueError, OSError) as e:
+        raise StartupError(str(e)) from None
+
+
+def set_rt_priority(priority: int, log: logging.Logger) -> bool:
+    """Ask for SCHED_FIFO at ``priority`` (1..99) for this process, before the transport starts
+    (Cyclone's threads inherit it). 0 leaves the scheduler alone. Without the privilege this is
+    a warning, not an error: the node runs, with more deadline misses under load."""
+    if priority == 0:
+        return False
+    if not 1 <= priority <= 99:
+        raise StartupError(f"--rt-priority {priority}: must be 0 (off) or 1..99")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError) as e:
+        log.warning("--rt-priority %d: cannot switch to SCHED_FIFO (%s); running unprioritised",
+                    priority, e)
+        return False
+    return True

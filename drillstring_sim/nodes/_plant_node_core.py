@@ -1,0 +1,227 @@
+"""The plant node's logic without a transport: inputs checked at receipt, watchdog, counters.
+
+:class:`PlantNodeCore` wraps a :class:`~drillstring_sim.plant_core.PlantCore` on an
+integer-nanosecond node time. The node adapter (:mod:`drillstring_sim.nodes.plant`) feeds it
+decoded messages and asks it for samples and diagnostics; everything here takes time as
+an argument (the core's own node time), so it is unit-tested without DDS.
+
+Input rules (validate at the boundary, keep the last valid value, count, log once per
+incident):
+
+- a table torque command must be finite with ``|u| <= max_torque_command``;
+- a WOB must be finite and ``>= 0``; it takes effect at the next step boundary.
+
+Watchdog: when the node time since the last valid command (or since the start) exceeds
+``watchdog_timeout``, the plant holds ``safe_torque`` until a valid command arrives.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+from drillstring_sim.plant_config import PlantConfig
+from drillstring_sim.plant_core import PlantCore, PlantSample
+from drillstring_sim.timebase import ns_to_s, s_to_ns
+
+#: DiagnosticStatus levels (diagnostic_msgs), repeated here so the core needs no msgs import.
+OK, WARN, ERROR = 0, 1, 2
+COUNTERS = (
+    "commands",
+    "rejected_torque",
+    "wob_messages",
+    "rejected_wob",
+    "watchdog_trips",
+    "missed_commands",
+    "overruns",
+)
+
+
+@dataclass(frozen=True)
+class Diagnostics:
+    """The plant's status as data (one ``diagnostic_msgs/DiagnosticStatus``).
+
+    Attributes
+    ----------
+    level : int
+        0 OK, 1 WARN, 2 ERROR.
+    name, message, hardware_id : str
+    values : tuple of (str, str)
+        Key/value pairs, in a fixed order.
+    """
+
+    level: int
+    name: str
+    message: str
+    hardware_id: str
+    values: tuple[tuple[str, str], ...]
+
+    def as_dict(self) -> dict[str, str]:
+        return dict(self.values)
+
+
+def _number(value: object) -> float | None:
+    """``value`` as a float if it is a real number (bool excluded), else None."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return float(value)
+
+
+class PlantNodeCore:
+    """Plant, held inputs, watchdog and counters on an integer-nanosecond node time.
+
+    Parameters
+    ----------
+    cfg : PlantConfig
+    node_name : str
+        Used in the diagnostics status name (``"<node_name>: plant"``).
+
+    Attributes
+    ----------
+    t_ns : int
+        Node time, ns (starts at 0).
+    counts : dict of str to int
+        :data:`COUNTERS`.
+    logs : list of (int, str)
+        ``(logging level, message)`` produced since the adapter last drained it.
+    """
+
+    def __init__(self, cfg: PlantConfig, *, node_name: str = "drillstring_plant") -> None:
+        self.cfg = cfg
+        self.node_name = node_name
+        self.plant = PlantCore(cfg)
+        self.period_ns = s_to_ns(cfg.publish_period)
+        self.step_ns = s_to_ns(cfg.physics_step)
+        self.timeout_ns = s_to_ns(cfg.watchdog_timeout)
+        self.t_ns = 0
+        self.commanded = cfg.initial_torque
+        self.last_command_ns = 0  # the start counts as a command: the watchdog needs a reference
+        self.tripped = False
+        self.pending_wob: float | None = None
+        self.counts = dict.fromkeys(COUNTERS, 0)
+        self.logs: list[tuple[int, str]] = []
+        self._incident = {"torque": 0, "wob": 0}  # rejections in the current incident
+
+    # --- inputs -----------------------------------------------------------------------------
+
+    def _reject(self, kind: str, value: object, rule: str) -> bool:
+        self.counts[f"rejected_{kind}"] += 1
+        self._incident[kind] += 1
+        if self._incident[kind] == 1:  # once per incident: the first of a run of bad inputs
+            t = ns_to_s(self.t_ns)
+            self._log(logging.WARNING, f"rejected {kind} {value!r} at t = {t:.3f} s: {rule}; "
+                      "keeping the last valid value (further rejections counted silently)")
+        return False
+
+    def _valid(self, kind: str) -> None:
+        n = self._incident[kind]
+        if n:
+            self._incident[kind] = 0
+            self._log(logging.INFO, f"{kind} input valid again after {n} rejected message(s)")
+
+    def on_torque(self, value: object) -> bool:
+        """A ``table_torque`` command (N·m) received now; returns whether it was accepted."""
+        u = _number(value)
+        if u is None or not math.isfinite(u):
+            return self._reject("torque", value, "must be a finite number")
+        if abs(u) > self.cfg.max_torque_command:
+            limit = self.cfg.max_torque_command
+            return self._reject("torque", value, f"|u| must be <= max_torque_command = {limit}")
+        self._valid("torque")
+        self.counts["commands"] += 1
+        self.commanded = u
+        self.last_command_ns = self.t_ns
+        if self.tripped:
+            self.tripped = False
+            t = ns_to_s(self.t_ns)
+            self._log(logging.INFO, f"watchdog: commands are back at t = {t:.3f} s; "
+                      f"applying {u!r} N·m")
+        return True
+
+    def on_wob(self, value: object) -> bool:
+        """A WOB (N) received now; it takes effect at the next step boundary."""
+        self.counts["wob_messages"] += 1
+        w = _number(value)
+        if w is None or not math.isfinite(w):
+            return self._reject("wob", value, "must be a finite number")
+        if w < 0.0:
+            return self._reject("wob", value, "must be >= 0 N")
+        self._valid("wob")
+        self.pending_wob = w
+        return True
+
+    def command_missing(self) -> None:
+        """Lockstep: the command for the current sample did not arrive in time."""
+        self.counts["missed_commands"] += 1
+
+    def count_overrun(self) -> None:
+        """Real-time mode: a step finished after its deadline."""
+        self.counts["overruns"] += 1
+
+    # --- stepping ---------------------------------------------------------------------------
+
+    def watchdog(self) -> float:
+        """Check the watchdog at the current node time; returns the torque to apply (N·m)."""
+        if not self.tripped and self.t_ns - self.last_command_ns > self.timeout_ns:
+            self.tripped = True
+            self.counts["watchdog_trips"] += 1
+            self._log(logging.WARNING, "watchdog: no valid torque command for more than "
+                      f"{self.cfg.watchdog_timeout} s at t = {ns_to_s(self.t_ns):.3f} s; "
+                      f"applying safe torque {self.cfg.safe_torque} N·m")
+        return self.cfg.safe_torque if self.tripped else self.commanded
+
+    def apply_inputs(self) -> float:
+        """Hold the torque to apply from now (watchdog checked); returns it, N·m."""
+        u = self.watchdog()
+        self.plant.set_torque(u)
+        return u
+
+    def advance(self, t_end_ns: int) -> None:
+        """Integrate to ``t_end_ns`` with the held inputs, then apply a pending WOB."""
+        self.plant.advance(ns_to_s(t_end_ns))
+        self.t_ns = int(t_end_ns)
+        self.apply_pending_wob()
+
+    def apply_pending_wob(self) -> None:
+        """Bring a WOB received so far into force now (a step boundary)."""
+        if self.pending_wob is not None:
+            # the same value again (a latched setpoint re-sent) is no step: leave the stepper be
+            if self.pending_wob != self.plant.wob:
+                self.plant.set_wob(self.pending_wob)
+            self.pending_wob = None
+
+    def sample(self) -> PlantSample:
+        """The plant's outputs now; ``drive_torque`` is the torque held at this instant."""
+        return self.plant.sample()
+
+    # --- status -----------------------------------------------------------------------------
+
+    def _log(self, level: int, text: str) -> None:
+        self.logs.append((level, text))
+
+    def drain_logs(self) -> list[tuple[int, str]]:
+        out, self.logs = self.logs, []
+        return out
+
+    def diagnostics(self, extra: dict[str, str] | None = None) -> Diagnostics:
+        """The current status: level WARN while the watchdog has tripped."""
+        s = self.plant
+        mode = "stick" if s.stepper.mode == 0 else "slip"
+        c = self.counts
+        values = [
+            ("mode", mode),
+            ("watchdog", "tripped" if self.tripped else "ok"),
+            ("sim_time", f"{ns_to_s(self.t_ns):.9f}"),
+            ("torque_applied", repr(float(s.torque))),
+            ("torque_commanded", repr(float(self.commanded))),
+            ("wob", repr(float(s.wob))),
+            *((k, str(c[k])) for k in COUNTERS),
+        ]
+        values += sorted((extra or {}).items())
+        if self.tripped:
+            level, msg = WARN, f"watchdog tripped: safe torque {self.cfg.safe_torque} N·m applied"
+        else:
+            level, msg = OK, f"running, bit in {mode}"
+        return Diagnostics(level, f"{self.node_name}: plant", msg, "drillstring_sim",
+                           tuple(values))

@@ -1,0 +1,227 @@
+"""The launcher's logic without processes or a transport.
+
+- :func:`plant_params` / :func:`controller_params`: a scenario's plant and controller as
+  ROS 2 parameters (the inverse of ``plant_config_from_params`` / ``controller_from_params``),
+  written to one params file for both nodes;
+- :class:`EventSchedule`: the scenario's WOB steps and controller switch, due per sample;
+- :class:`LiveResult`: what the launcher receives, collected as a
+  :class:`~drillstring_sim.result.SimResult`.
+
+Lockstep timing: on ``joint_states(t_k)`` the launcher publishes the events due in
+``(t_k, t_k+1]``; the plant applies a WOB after integrating to ``t_k+1`` and the controller
+applies an enable before computing the command for ``t_k+1``, which is where the offline
+simulator applies a step that falls on the publish grid. (A step between grid points is
+applied by the offline simulator at its own breakpoint; live it takes effect at the next
+sample.)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from drillstring_control.base import Controller
+from drillstring_control.constant import ConstantTorque
+from drillstring_control.pd import PDController
+from drillstring_sim.errors import ConfigError
+from drillstring_sim.physics.friction import FrictionParams
+from drillstring_sim.physics.params import ChainParams
+from drillstring_sim.plant_config import PlantConfig
+from drillstring_sim.result import SLIP_NEG, SLIP_POS, STICK, SimResult
+from drillstring_sim.scenario import CONTROLLER_NODE, PLANT_NODE, Scenario
+from drillstring_sim.timebase import ns_to_s_array, s_to_ns
+
+
+def plant_params(cfg: PlantConfig) -> dict[str, Any]:
+    """Flat ``drillstring_plant`` parameters that rebuild ``cfg`` exactly."""
+    out: dict[str, Any] = {}
+    for f in fields(ChainParams):
+        v = getattr(cfg.chain, f.name)
+        out[f.name] = list(v) if isinstance(v, tuple) else v
+    out["friction.law"] = cfg.friction_law
+    for f in fields(FrictionParams):
+        out[f"friction.{f.name}"] = getattr(cfg.friction, f.name)
+    for f in fields(PlantConfig):
+        if f.name not in ("chain", "friction", "friction_law"):
+            out[f.name] = getattr(cfg, f.name)
+    return out
+
+
+def controller_params(ctrl: Controller, *, t_on: float | None = None) -> dict[str, Any]:
+    """Flat ``drillstring_controller`` parameters for ``ctrl`` (``t_on`` overridden if given).
+
+    Raises
+    ------
+    ConfigError
+        For a controller class the parameter file cannot describe.
+    """
+    if isinstance(ctrl, ConstantTorque):
+        return {"controller": "constant", "u0": ctrl.u0}
+    if isinstance(ctrl, PDController):
+        return {
+            "controller": "pd",
+            "vd": ctrl.vd,
+            "u0": ctrl.u0,
+            "t_on": ctrl.t_on if t_on is None else t_on,
+            "torque_limit": 0.0 if ctrl.torque_limit is None else ctrl.torque_limit,
+            "pd.k1": ctrl.gains.k1,
+            "pd.k2": ctrl.gains.k2,
+            "pd.k3": ctrl.gains.k3,
+        }
+    raise ConfigError(f"controller {ctrl.name!r} cannot be expressed as node parameters")
+
+
+def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        d = out
+        *head, last = key.split(".")
+        for h in head:
+            d = d.setdefault(h, {})
+        d[last] = value
+    return out
+
+
+def write_params_file(path: str | Path, plant: dict[str, Any], controller: dict[str, Any]) -> Path:
+    """Write a ROS 2 params file holding both nodes' parameters (floats round-trip exactly)."""
+    doc = {
+        PLANT_NODE: {"ros__parameters": _nest(plant)},
+        CONTROLLER_NODE: {"ros__parameters": _nest(controller)},
+    }
+    p = Path(path)
+    p.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return p
+
+
+@dataclass(frozen=True)
+class Event:
+    """A scenario event: ``kind`` "wob" (value N) or "enable" (value bool) at ``t_ns``."""
+
+    t_ns: int
+    kind: str
+    value: Any
+
+
+class EventSchedule:
+    """The scenario's WOB steps and controller switch-on, handed out sample by sample.
+
+    Parameters
+    ----------
+    sc : Scenario
+    period_ns : int
+        Publish period of the plant, ns.
+
+    Attributes
+    ----------
+    initial_wob : float, N
+        WOB to start the plant with (a step at t = 0 folded in).
+    controller_t_on : float or None, s
+        ``t_on`` to start the controller with: ``inf`` when the switch is played through
+        ``controller/enable``, the scenario's own if it is <= 0, None for laws without one.
+    """
+
+    def __init__(self, sc: Scenario, period_ns: int) -> None:
+        self.period_ns = int(period_ns)
+        self.initial_wob = sc.plant.wob
+        events: list[Event] = []
+        for t, w in sc.wob_schedule:
+            t_ns = s_to_ns(t)
+            if t_ns <= 0:
+                self.initial_wob = w
+            else:
+                events.append(Event(t_ns, "wob", w))
+        self.controller_t_on: float | None = None
+        t_on = getattr(sc.controller, "t_on", None)
+        if t_on is not None:
+            if math.isfinite(t_on) and t_on > 0:
+                self.controller_t_on = math.inf
+                events.append(Event(s_to_ns(t_on), "enable", True))
+            else:
+                self.controller_t_on = t_on
+        self.events = sorted(events, key=lambda e: (e.t_ns, e.kind))
+        self._next = 0
+
+    def due(self, t_k_ns: int) -> list[Event]:
+        """Events to publish on receipt of sample ``t_k_ns``: those in ``(.., t_k + period]``."""
+        out = []
+        limit = t_k_ns + self.period_ns
+        while self._next < len(self.events) and self.events[self._next].t_ns <= limit:
+            out.append(self.events[self._next])
+            self._next += 1
+        return out
+
+
+class LiveResult:
+    """Samples and commands as the launcher receives them, as a :class:`SimResult`.
+
+    ``table_torque[k]`` is the k-th command received (the command computed from sample k
+    in lockstep), ``wob[k]`` the WOB the launcher had put in force by sample k.
+    """
+
+    def __init__(self, initial_wob: float) -> None:
+        self.t_ns: list[int] = []
+        self.position: list[list[float]] = []
+        self.velocity: list[list[float]] = []
+        self.effort: list[list[float]] = []
+        self.commands: list[float] = []
+        self.wob: list[float] = []
+        self.names: tuple[str, ...] = ()
+        self._wob = initial_wob
+
+    def on_sample(self, t_ns: int, names, position, velocity, effort) -> None:
+        self.names = tuple(names)
+        self.t_ns.append(int(t_ns))
+        self.position.append(list(position))
+        self.velocity.append(list(velocity))
+        self.effort.append(list(effort))
+        self.wob.append(self._wob)
+
+    def wob_from_next_sample(self, wob: float) -> None:
+        self._wob = float(wob)
+
+    def on_command(self, u: float) -> None:
+        self.commands.append(float(u))
+
+    def __len__(self) -> int:
+        return len(self.t_ns)
+
+    def result(self, *, vd: float | None = None, meta: dict | None = None) -> SimResult:
+        """The collected run; samples without a command show the drive torque."""
+        n = len(self.t_ns)
+        if n == 0:
+            raise ValueError("no joint_states received")
+        eff = np.asarray(self.effort, dtype=float)
+        cmd = eff[:, 0].copy()
+        m = min(n, len(self.commands))
+        cmd[:m] = self.commands[:m]
+        vel = np.asarray(self.velocity, dtype=float)
+        mode = np.full(n, SLIP_POS, dtype=np.int8)
+        mode[vel[:, -1] < 0] = SLIP_NEG
+        mode[vel[:, -1] == 0] = STICK
+        return SimResult(
+            t=ns_to_s_array(np.asarray(self.t_ns, dtype=np.int64)),
+            position=np.asarray(self.position, dtype=float),
+            velocity=vel,
+            table_torque=cmd,
+            bit_torque=eff[:, -1].copy(),
+            wob=np.asarray(self.wob, dtype=float),
+            mode=mode,
+            disk_names=self.names,
+            vd=vd,
+            meta=dict(meta or {}),
+            drive_torque=eff[:, 0].copy(),
+        )
+
+    def save_npz(self, path: str | Path) -> None:
+        """Raw arrays (``t_ns``, ``position``, ``velocity``, ``effort``, ``commands``, ``wob``)."""
+        np.savez(path, t_ns=np.asarray(self.t_ns, dtype=np.int64),
+                 position=np.asarray(self.position, dtype=float),
+                 velocity=np.asarray(self.velocity, dtype=float),
+                 effort=np.asarray(self.effort, dtype=float),
+                 commands=np.asarray(self.commands, dtype=float),
+                 wob=np.asarray(self.wob, dtype=float))

@@ -1,0 +1,354 @@
+"""Plant node ``drillstring_plant``: the drill string integrated live, as a ROS 2 node.
+
+Publishes (under the namespace, ``/drillstring`` by default) ``joint_states``
+(sensor_msgs/JointState: rad, rad/s, effort[0] = drive torque held now, effort[-1] = rock-bit
+torque, N·m), ``table_velocity`` and ``bit_velocity`` (std_msgs/Float64, rad/s) every
+publish period, stamped at exact multiples of the period in node time (0 at start), and
+``/diagnostics``. Subscribes ``table_torque`` (held between commands) and ``wob`` (latched).
+
+Time modes: ``wall`` (real time, physics step deadlines, overruns counted), ``sim`` (rate x
+real time, publishes ``/clock``), ``lockstep`` (after sample k the plant waits for the
+command computed from it and for ``--lockstep-peers`` acks on ``lockstep/ack``, then
+advances; deterministic).
+
+Parameters come from ``--ros-args --params-file FILE -p name:=value`` (node key
+``drillstring_plant``); ``-r __ns:=/ns`` and ``-r __node:=name`` rename.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from drillstring_sim import topics
+from drillstring_sim.nodes._clock import TIME_MODES, PacedClock, check_rate
+from drillstring_sim.nodes._node_main import (
+    StartupError,
+    Stopper,
+    run_node,
+    set_rt_priority,
+    setup_logging,
+    startup,
+)
+from drillstring_sim.nodes._plant_node_core import PlantNodeCore
+from drillstring_sim.nodes._ros_args import parse_ros_args, split_generic
+from drillstring_sim.plant_config import plant_config_from_params
+from drillstring_sim.recording import efforts, joint_state
+from drillstring_sim.scenario import PLANT_NODE
+from drillstring_sim.timebase import s_to_ns
+
+PROG = "drillstring-plant"
+#: Wait after every expected subscriber matched before the first sample: a sample written the
+#: instant a match is reported can still be lost (the reader may not know the writer yet).
+SETTLE_S = 0.3
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--time-mode", choices=TIME_MODES, default="wall", help="default: wall")
+    p.add_argument("--rate", type=float, default=1.0, help="sim mode: node s per wall s")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="stop after the sample at this node time (default: run until stopped)")
+    p.add_argument("--lockstep-peers", type=int, default=0, metavar="N",
+                   help="lockstep: acks on lockstep/ack to wait for per sample")
+    p.add_argument("--lockstep-timeout", type=float, default=5.0, metavar="S",
+                   help="lockstep: wall seconds to wait per sample before treating the "
+                   "command as missing (default 5)")
+    p.add_argument("--wait-subscribers", type=int, metavar="M",
+                   help="joint_states subscribers to wait for before the first sample "
+                   "(default: 1 + lockstep peers in lockstep, else 0)")
+    p.add_argument("--wait-timeout", type=float, default=30.0, metavar="S",
+                   help="longest wait for those subscribers (default 30 s)")
+    p.add_argument("--diagnostics-period", type=float, default=1.0, metavar="S",
+                   help="node seconds between /diagnostics messages (default 1)")
+    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                   help="run with SCHED_FIFO priority N (1..99; needs the privilege); 0 = off")
+    p.add_argument("--stats", metavar="FILE.json",
+                   help="write counters and command latencies here at exit")
+    return p
+
+
+class PlantNode:
+    """Wires a :class:`PlantNodeCore` to a transport node (publishers, subscriptions, pacing)."""
+
+    def __init__(self, core: PlantNodeCore, node: Any, args: argparse.Namespace,
+                 stopper: Stopper, log: logging.Logger) -> None:
+        from drillstring_sim.ros import msgs
+
+        self.msgs = msgs
+        self.core, self.node, self.args, self.stopper, self.log = core, node, args, stopper, log
+        self.transport = node.transport
+        self.lockstep = args.time_mode == "lockstep"
+        self.peers = args.lockstep_peers
+        self.names = core.cfg.chain.disk_names
+        pub = node.create_publisher
+        self.pub_js = pub(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
+                          topics.JOINT_STATES.qos)
+        self.pub_tv = pub(topics.TABLE_VELOCITY.name, topics.TABLE_VELOCITY.type_name,
+                          topics.TABLE_VELOCITY.qos)
+        self.pub_bv = pub(topics.BIT_VELOCITY.name, topics.BIT_VELOCITY.type_name,
+                          topics.BIT_VELOCITY.qos)
+        self.pub_diag = pub(topics.DIAGNOSTICS.name, topics.DIAGNOSTICS.type_name,
+                            topics.DIAGNOSTICS.qos)
+        self.pub_clock = None
+        if args.time_mode in ("sim", "lockstep"):
+            self.pub_clock = pub(topics.CLOCK_TOPIC.name, topics.CLOCK_TOPIC.type_name,
+                                 topics.CLOCK_TOPIC.qos)
+        sub = node.create_subscription
+        # WOB first: a dispatch takes subscriptions in creation order
+        self.sub_wob = sub(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos, self._on_wob)
+        self.sub_tq = sub(topics.TABLE_TORQUE.name, topics.TABLE_TORQUE.type_name,
+                          topics.TABLE_TORQUE.qos, self._on_torque)
+        self.sub_ack = None
+        if self.lockstep and self.peers > 0:
+            self.sub_ack = sub(topics.LOCKSTEP_ACK.name, topics.LOCKSTEP_ACK.type_name,
+                               topics.LOCKSTEP_ACK.qos, self._on_ack)
+        self.commands_since_sample = 0
+        self.acks: set[str] = set()
+        self.awaiting: float | None = None  # perf_counter when the unanswered sample went out
+        self.latencies_us: list[float] = []
+        self.diag_ns = s_to_ns(args.diagnostics_period)
+        self._next_diag = 0
+
+    # --- callbacks --------------------------------------------------------------------------
+
+    def _on_torque(self, msg: Any) -> None:
+        if self.awaiting is not None:
+            self.latencies_us.append((time.perf_counter() - self.awaiting) * 1e6)
+            self.awaiting = None
+        self.commands_since_sample += 1
+        self.core.on_torque(msg.data)
+
+    def _on_wob(self, msg: Any) -> None:
+        self.core.on_wob(msg.data)
+
+    def _on_ack(self, msg: Any) -> None:
+        if self.msgs.to_nanoseconds(msg.stamp) == self.core.t_ns:
+            self.acks.add(msg.frame_id)
+
+    # --- output -----------------------------------------------------------------------------
+
+    def _flush_logs(self) -> None:
+        for level, text in self.core.drain_logs():
+            self.log.log(level, text)
+
+    def publish_sample(self) -> None:
+        m, core = self.msgs, self.core
+        t_ns = core.t_ns
+        s = core.sample()
+        if self.pub_clock is not None:  # first, so a recorder's clock reads t_k for sample k
+            self.pub_clock.publish(m.Clock(clock=m.stamp_from_ns(t_ns)))
+        n = len(self.names)
+        self.commands_since_sample = 0
+        self.acks = set()
+        self.awaiting = time.perf_counter()
+        self.pub_js.publish(joint_state(t_ns, self.names, s.position, s.velocity,
+                                        efforts(s.drive_torque, s.bit_torque, n)))
+        self.pub_tv.publish(m.Float64(data=float(s.velocity[0])))
+        self.pub_bv.publish(m.Float64(data=float(s.velocity[-1])))
+        if t_ns >= self._next_diag:
+            self.publish_diagnostics()
+            self._next_diag = t_ns + self.diag_ns
+
+    def publish_diagnostics(self) -> None:
+        m, d = self.msgs, self.core.diagnostics(self._extra())
+        status = m.DiagnosticStatus(
+            level=d.level, name=d.name, message=d.message, hardware_id=d.hardware_id,
+            values=[m.KeyValue(key=k, value=v) for k, v in d.values],
+        )
+        self.pub_diag.publish(m.DiagnosticArray(
+            header=m.Header(stamp=m.stamp_from_ns(self.core.t_ns), frame_id=""), status=[status]
+        ))
+        self._flush_logs()
+
+    def _extra(self) -> dict[str, str]:
+        dropped = self.sub_tq.invalid_count + self.sub_wob.invalid_count
+        return {"dropped_samples": str(dropped), "time_mode": self.args.time_mode}
+
+    # --- running ----------------------------------------------------------------------------
+
+    def wait_for_subscribers(self) -> None:
+        want = self.args.wait_subscribers
+        if want is None:
+            want = 1 + self.peers if self.lockstep else 0
+        if want <= 0:
+            return
+        if not self.pub_js.wait_for_subscribers(want, self.args.wait_timeout):
+            self.log.warning("only %d of %d joint_states subscribers after %g s; starting anyway",
+                             self.pub_js.matched_count(), want, self.args.wait_timeout)
+        time.sleep(SETTLE_S)
+
+    def _end_k(self) -> int | None:
+        if self.args.duration is None:
+            return None
+        return s_to_ns(self.args.duration) // self.core.period_ns
+
+    def run(self) -> None:
+        self.wait_for_subscribers()
+        if self.lockstep:
+            self._run_lockstep()
+        else:
+            self._run_paced()
+        self.publish_diagnostics()
+        for pub in (self.pub_clock, self.pub_js, self.pub_tv, self.pub_bv, self.pub_diag):
+            if pub is not None:
+                pub.wait_for_acks(2.0)
+
+    def _await_answer(self) -> bool:
+        """Lockstep: spin until one command and every peer's ack for the current sample."""
+        deadline = time.monotonic() + self.args.lockstep_timeout
+        spin = self.transport.spin_once
+        while self.commands_since_sample < 1 or len(self.acks) < self.peers:
+            if self.stopper.stopped:
+                return False
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return False
+            spin(min(remaining, 0.5))
+        # the peers acked only after their WOB/enable writes were acknowledged by our reader:
+        # take what is already here before moving on
+        spin(0.0)
+        return True
+
+    def _run_lockstep(self) -> None:
+        core, end_k = self.core, self._end_k()
+        k = 0
+        missing = 0
+        while not self.stopper.stopped:
+            self.publish_sample()
+            if not self._await_answer():
+                if self.stopper.stopped:
+                    break
+                core.command_missing()
+                missing += 1
+                if missing == 1:
+                    self.log.warning(
+                        "lockstep: no command (or %d ack(s)) for t = %.3f s within %g s; "
+                        "holding the last command under watchdog rules", self.peers,
+                        core.t_ns / 1e9, self.args.lockstep_timeout)
+            elif missing:
+                self.log.info("lockstep: answers are back after %d missing step(s)", missing)
+                missing = 0
+            self._flush_logs()
+            if end_k is not None and k >= end_k:
+                break
+            core.apply_inputs()
+            k += 1
+            core.advance(k * core.period_ns)
+
+    def _run_paced(self) -> None:
+        core, end_k = self.core, self._end_k()
+        rate = self.args.rate if self.args.time_mode == "sim" else 1.0
+        per_sample = core.period_ns // core.step_ns
+        clock = PacedClock(rate)
+        self.clock = clock
+        i = 0
+        self.publish_sample()
+        while not self.stopper.stopped:
+            if end_k is not None and i >= end_k * per_sample:
+                break
+            core.apply_inputs()
+            core.advance((i + 1) * core.step_ns)
+            deadline = clock.deadline((i + 1) * core.step_ns)
+            if time.monotonic() > deadline:
+                core.count_overrun()
+            self.transport.spin_until(deadline)
+            i += 1
+            if i % per_sample == 0:
+                self.publish_sample()
+            self._flush_logs()
+        if not self.stopper.stopped:  # let the last command arrive (latency statistics)
+            self.transport.spin_until(time.monotonic() + min(0.05, core.cfg.publish_period / rate))
+
+    def stats(self) -> dict[str, Any]:
+        lat = sorted(self.latencies_us)
+
+        def pct(q: float) -> float | None:  # nearest rank
+            if not lat:
+                return None
+            return lat[min(len(lat) - 1, max(0, math.ceil(q / 100 * len(lat)) - 1))]
+
+        return {
+            "time_mode": self.args.time_mode,
+            "t_end": self.core.t_ns / 1e9,
+            **self.core.counts,
+            "latency_samples": len(lat),
+            "latency_p50_us": pct(50),
+            "latency_p99_us": pct(99),
+            "latency_max_us": lat[-1] if lat else None,
+            "dropped_samples": self.sub_tq.invalid_count + self.sub_wob.invalid_count,
+        }
+
+
+def _config(args: argparse.Namespace, params: dict[str, Any], node_name: str):
+    own, _generic = split_generic(params)
+    cfg = plant_config_from_params(own, where=f"node {node_name}")
+    period_ns, step_ns = s_to_ns(cfg.publish_period), s_to_ns(cfg.physics_step)
+    if period_ns % step_ns:
+        raise StartupError(
+            f"publish_period = {cfg.publish_period!r} s must be a whole number of "
+            f"physics_step = {cfg.physics_step!r} s"
+        )
+    if args.duration is not None:
+        if not (math.isfinite(args.duration) and args.duration >= 0):
+            raise StartupError(f"--duration {args.duration!r}: must be a finite number >= 0")
+        if s_to_ns(args.duration) % period_ns:
+            raise StartupError(
+                f"--duration {args.duration!r}: must be a whole number of publish periods "
+                f"({cfg.publish_period!r} s)"
+            )
+    check_rate(args.rate)
+    if args.lockstep_peers < 0:
+        raise StartupError(f"--lockstep-peers {args.lockstep_peers}: must be >= 0")
+    if not args.lockstep_timeout > 0:
+        raise StartupError(f"--lockstep-timeout {args.lockstep_timeout!r}: must be > 0")
+    if not args.diagnostics_period > 0:
+        raise StartupError(f"--diagnostics-period {args.diagnostics_period!r}: must be > 0")
+    return cfg
+
+
+def _body(argv: Sequence[str], stopper: Stopper) -> int:
+    ra = startup(lambda: parse_ros_args(argv))
+    args = build_parser().parse_args(ra.rest)
+    node_name = ra.node_name or PLANT_NODE
+    namespace = ra.namespace or topics.DEFAULT_NAMESPACE
+    cfg = startup(lambda: _config(args, ra.parameters(node_name, namespace), node_name))
+    log = setup_logging(node_name)
+    from drillstring_sim.ros.transport import create_transport
+
+    set_rt_priority(args.rt_priority, log)
+    transport = startup(lambda: create_transport(args.backend))
+    stopper.on_stop(transport.interrupt)
+    try:
+        node = transport.create_node(node_name, namespace)
+        plant = PlantNode(PlantNodeCore(cfg, node_name=node_name), node, args, stopper, log)
+        log.info("%s in %s: %s mode, physics step %g s, publish period %g s, backend %s",
+                 node_name, namespace, args.time_mode, cfg.physics_step, cfg.publish_period,
+                 transport.backend)
+        plant.run()
+        if args.stats:
+            with open(args.stats, "w", encoding="utf-8") as f:
+                json.dump(plant.stats(), f, indent=2)
+        log.info("stopped at t = %.3f s: %s", plant.core.t_ns / 1e9,
+                 ", ".join(f"{k} {v}" for k, v in plant.core.counts.items()))
+    finally:
+        transport.close()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    return run_node(PROG, lambda stopper: _body(argv, stopper))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

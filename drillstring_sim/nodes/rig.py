@@ -1,0 +1,294 @@
+"""Run the rig: plant and controller as separate ROS 2 processes, playing a scenario.
+
+Starts the recorder (when ``-o`` is given; ``drillstring-record``), the controller
+(``drillstring-controller``) and the plant (``drillstring-plant``), passes them the
+scenario's parameters in one generated params file, plays the scenario's WOB schedule on
+``wob`` and the controller switch-on on ``controller/enable``, and stops every node when the
+plant reaches the scenario's end. Exit status 0 if every node succeeded, 1 otherwise, 2 for
+a bad scenario or arguments.
+
+In lockstep (the default) the launcher is a lockstep peer of the plant: on
+``joint_states(t_k)`` it publishes the events due at t_k+1 (a controller switch only once
+the command for t_k has been seen, so it cannot reach that command), waits until their
+readers have them, then acks t_k on ``lockstep/ack``. The run then reproduces
+``drillstring-sim`` in sampled mode with the publish period as control period, number for
+number.
+
+With no arguments: the paper's Fig. 3 scenario in lockstep, writing ``out/fig3_pd.mcap``
+and ``out/fig3_pd.png`` and printing the metrics summary.
+
+SCENARIO is a scenario YAML file or a preset name (fig2_open_loop, fig3_pd, fig5_wob_steps).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from drillstring_sim import topics
+from drillstring_sim.nodes._clock import TIME_MODES, check_rate
+from drillstring_sim.nodes._node_main import (
+    EXIT_FAILED,
+    StartupError,
+    Stopper,
+    run_node,
+    setup_logging,
+    startup,
+)
+from drillstring_sim.nodes._rig_core import (
+    EventSchedule,
+    LiveResult,
+    controller_params,
+    plant_params,
+    write_params_file,
+)
+from drillstring_sim.nodes._rig_procs import Procs
+from drillstring_sim.scenario import Scenario, load_scenario
+from drillstring_sim.timebase import s_to_ns
+
+PROG = "drillstring-rig"
+NODE = "drillstring_rig"
+DEFAULT_SCENARIO = "fig3_pd"
+#: Longest wait for the readers of a scenario event (s).
+EVENT_ACK_TIMEOUT_S = 5.0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
+                   help="scenario file or preset name (default fig3_pd)")
+    p.add_argument("-o", "--output", metavar="RUN.mcap", help="record the run (drillstring-record)")
+    p.add_argument("--plot", metavar="FIG.png", help="overview figure of the run")
+    p.add_argument("--time-mode", choices=TIME_MODES, default="lockstep",
+                   help="default: lockstep")
+    p.add_argument("--rate", type=float, default=1.0, help="sim mode: node s per wall s")
+    p.add_argument("--duration", type=float, metavar="S", help="override the scenario's")
+    p.add_argument("--physics-step", type=float, metavar="S", help="override the scenario's")
+    p.add_argument("--namespace", default=topics.DEFAULT_NAMESPACE)
+    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    p.add_argument("--save-result", metavar="FILE.npz",
+                   help="save what the launcher received (samples, commands) as arrays")
+    p.add_argument("--startup-timeout", type=float, default=30.0, metavar="S")
+    p.add_argument("-q", "--quiet", action="store_true", help="no metrics summary")
+    return p
+
+
+def _scenario(args: argparse.Namespace) -> Scenario:
+    sc = load_scenario(args.scenario)
+    if args.duration is not None:
+        sc = replace(sc, duration=args.duration)
+    if args.physics_step is not None:
+        sc = replace(sc, plant=replace(sc.plant, physics_step=args.physics_step))
+    check_rate(args.rate)
+    period_ns = s_to_ns(sc.plant.publish_period)
+    if s_to_ns(sc.duration) % period_ns:
+        raise StartupError(f"duration = {sc.duration!r} s: must be a whole number of publish "
+                           f"periods ({sc.plant.publish_period!r} s)")
+    for out in (args.output, args.plot, args.save_result):
+        if out:
+            d = Path(out).resolve().parent
+            if not d.is_dir():
+                raise StartupError(f"cannot write {out!r}: directory {str(d)!r} does not exist")
+    return sc
+
+
+class Launcher:
+    """The launcher's node: plays events, acks lockstep samples, collects what it receives."""
+
+    def __init__(self, sc: Scenario, node: Any, lockstep: bool, log: logging.Logger) -> None:
+        from drillstring_sim.ros import msgs
+
+        self.msgs, self.node, self.lockstep, self.log = msgs, node, lockstep, log
+        self.schedule = EventSchedule(sc, s_to_ns(sc.plant.publish_period))
+        self.live = LiveResult(self.schedule.initial_wob)
+        pub = node.create_publisher
+        self.pub_wob = pub(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos)
+        self.pub_enable = pub(topics.CONTROLLER_ENABLE.name, topics.CONTROLLER_ENABLE.type_name,
+                              topics.CONTROLLER_ENABLE.qos)
+        self.pub_ack = None
+        if lockstep:
+            self.pub_ack = pub(topics.LOCKSTEP_ACK.name, topics.LOCKSTEP_ACK.type_name,
+                               topics.LOCKSTEP_ACK.qos)
+        node.create_subscription(topics.TABLE_TORQUE.name, topics.TABLE_TORQUE.type_name,
+                                 topics.TABLE_TORQUE.qos, lambda m: self.live.on_command(m.data))
+        node.create_subscription(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
+                                 topics.JOINT_STATES.qos, self._on_joint_states)
+        self.first_ack = True
+        self.unacked_events = 0
+        self.pending: list[tuple[Any, int, list]] = []
+        # the WOB in force from the start is the schedule's first value: latched, so the plant
+        # (which starts with it as a parameter) and a recording both hold it
+        self.pub_wob.publish(msgs.Float64(data=float(self.schedule.initial_wob)))
+
+    def _on_joint_states(self, js: Any) -> None:
+        t_ns = self.msgs.to_nanoseconds(js.header.stamp)
+        k = len(self.live)
+        self.live.on_sample(t_ns, js.name, js.position, js.velocity, js.effort)
+        self.pending.append((js.header.stamp, k, self.schedule.due(t_ns)))
+
+    def service(self) -> None:
+        """Play the events of the samples received, and ack them (lockstep), in order."""
+        while self.pending:
+            stamp, k, events = self.pending[0]
+            # An enable published while the controller is still computing the command for
+            # sample k could be applied to that command: wait until it has been answered.
+            if (self.lockstep and len(self.live.commands) < k + 1
+                    and any(ev.kind == "enable" for ev in events)):
+                return
+            self.pending.pop(0)
+            self._play(stamp, events)
+
+    def _play(self, stamp: Any, events: list) -> None:
+        for ev in events:
+            if ev.kind == "wob":
+                self.pub_wob.publish(self.msgs.Float64(data=float(ev.value)))
+                self.live.wob_from_next_sample(ev.value)
+                self.log.info("t = %.3f s: WOB -> %g N", ev.t_ns / 1e9, ev.value)
+            else:
+                self.pub_enable.publish(self.msgs.Bool(data=bool(ev.value)))
+                self.log.info("t = %.3f s: controller enabled", ev.t_ns / 1e9)
+        if self.pub_ack is None:
+            return
+        # the plant and controller must hold the events before the next sample exists
+        for kind in sorted({ev.kind for ev in events}):
+            pub = self.pub_wob if kind == "wob" else self.pub_enable
+            if not pub.wait_for_acks(EVENT_ACK_TIMEOUT_S):
+                self.unacked_events += 1
+                self.log.warning("%s: not acknowledged within %g s", pub.topic,
+                                 EVENT_ACK_TIMEOUT_S)
+        if self.first_ack:
+            self.first_ack = False
+            self.pub_ack.wait_for_subscribers(1, EVENT_ACK_TIMEOUT_S)
+        self.pub_ack.publish(self.msgs.Header(stamp=stamp, frame_id=self.node.name))
+
+
+def _node_cmds(args: argparse.Namespace, sc: Scenario, params: Path, recorder: bool,
+               ) -> tuple[list[str], list[str]]:
+    common = ["--backend", args.backend]
+    ros = ["--ros-args", "--params-file", str(params), "-r", f"__ns:={args.namespace}"]
+    sim_time = ["-p", "use_sim_time:=true"] if args.time_mode != "wall" else []
+    controller = [sys.executable, "-m", "drillstring_control.nodes.controller", *common, *ros,
+                  *sim_time]
+    plant = [sys.executable, "-m", "drillstring_sim.nodes.plant", *common,
+             "--time-mode", args.time_mode, "--rate", repr(args.rate),
+             "--duration", repr(sc.duration),
+             "--lockstep-peers", "1" if args.time_mode == "lockstep" else "0",
+             # controller + launcher (+ recorder)
+             "--wait-subscribers", str(2 + int(recorder)),
+             "--wait-timeout", repr(args.startup_timeout), *ros]
+    return controller, plant
+
+
+def _run(args: argparse.Namespace, stopper: Stopper, log: logging.Logger) -> int:
+    sc = startup(lambda: _scenario(args))
+    from drillstring_sim.ros.transport import create_transport
+
+    transport = startup(lambda: create_transport(args.backend))
+    stopper.on_stop(transport.interrupt)
+    procs = Procs(log, stopper)
+    tmp = tempfile.TemporaryDirectory(prefix="drillstring-rig-")
+    t_start = time.monotonic()
+    try:
+        node = transport.create_node(NODE, args.namespace)
+        launcher = Launcher(sc, node, args.time_mode == "lockstep", log)
+        sched = launcher.schedule
+        plant_p = {**plant_params(sc.plant), "wob": sched.initial_wob}
+        ctrl_p = controller_params(sc.controller, t_on=sched.controller_t_on)
+        params = write_params_file(Path(tmp.name) / "rig_params.yaml", plant_p, ctrl_p)
+        recording = False
+        if args.output:
+            recording = procs.start_recorder(args.output, args.namespace, args.startup_timeout)
+        controller_cmd, plant_cmd = _node_cmds(args, sc, params, recording)
+        procs.start("controller", controller_cmd)
+        procs.start("plant", plant_cmd)
+        log.info("%s: %g s, %s mode%s, physics step %g s, publish period %g s", sc.name,
+                 sc.duration, args.time_mode,
+                 f" x{args.rate:g}" if args.time_mode == "sim" else "",
+                 sc.plant.physics_step, sc.plant.publish_period)
+        t_loop = time.monotonic()
+        while not stopper.stopped and procs.running("plant"):
+            transport.spin_once(0.2)
+            launcher.service()
+            if procs.failed_early(exclude="plant"):
+                break
+        transport.spin_once(0.1)  # the last command
+        t_run = time.monotonic() - t_loop
+        ok = procs.stop_all()
+    finally:
+        procs.kill_all()
+        transport.close()
+        tmp.cleanup()
+    n = len(launcher.live)
+    expected = s_to_ns(sc.duration) // s_to_ns(sc.plant.publish_period) + 1
+    log.info("%d of %d samples in %.1f s (%.0f steps/s), %.1f s in all", n, expected, t_run,
+             n / t_run if t_run > 0 else 0.0, time.monotonic() - t_start)
+    if stopper.stopped:
+        log.info("interrupted: nodes stopped")
+        return 0
+    if n != expected:
+        if args.time_mode == "lockstep":  # every sample waits for our ack: none can be lost
+            log.error("received %d samples, expected %d", n, expected)
+            ok = False
+        else:  # a paced plant does not wait for a slow launcher (KEEP_LAST 10)
+            log.warning("received %d of %d samples (the launcher fell behind the plant)", n,
+                        expected)
+    if args.save_result and n:
+        launcher.live.save_npz(args.save_result)
+    _report(args, sc, launcher.live, recording and ok, log)
+    return 0 if ok else EXIT_FAILED
+
+
+def _report(args: argparse.Namespace, sc: Scenario, live: LiveResult, from_bag: bool,
+            log: logging.Logger) -> None:
+    """Figure and metrics: from the bag (the recording) when there is one, else from ``live``."""
+    if not (args.plot or not args.quiet) or not len(live):
+        return
+    from drillstring_sim import metrics
+
+    if from_bag:
+        from drillstring_sim.bag.to_result import result_from_bag
+
+        # the bag does not know the controller's reference: the scenario does
+        result = replace(result_from_bag(args.output, namespace=args.namespace),
+                         vd=getattr(sc.controller, "vd", None))
+        source = args.output
+    else:
+        result = live.result(vd=getattr(sc.controller, "vd", None), meta={"scenario": sc.name})
+        source = "what the launcher received"
+    if args.plot:
+        from drillstring_sim.plotting import save_overview
+
+        save_overview(result, args.plot)
+        print(f"figure: {args.plot} (from {source})")
+    if not args.quiet:
+        bps = sc.controller.breakpoints()
+        t_from = min(bps[0] if bps else 0.0, sc.duration)
+        s = metrics.summary(result, t_from=t_from, final_window_s=min(10.0, sc.duration / 2),
+                            severity_window_s=min(20.0, sc.duration / 2))
+        print(f"{sc.name}: {sc.duration:g} s, {args.time_mode} mode (metrics from {source})")
+        print(s.format_table())
+        if args.output and from_bag:
+            print(f"bag: {args.output}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv:  # the README's main command
+        argv = [DEFAULT_SCENARIO, "-o", "out/fig3_pd.mcap", "--plot", "out/fig3_pd.png"]
+        Path("out").mkdir(exist_ok=True)
+    args = build_parser().parse_args(argv)
+    log = setup_logging(NODE)
+    return run_node(PROG, lambda stopper: _run(args, stopper, log))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,123 @@
+"""Set the weight on bit: publish one latched value on ``/<namespace>/wob`` and exit.
+
+VALUE is a force with an optional unit: ``20kN``, ``20 kN``, ``20000``, ``20000N``,
+``0.02MN`` (N when no unit is given). The value is published on ``wob`` (std_msgs/Float64, N;
+RELIABLE, TRANSIENT_LOCAL, depth 1) once a subscriber (the plant) is matched, and the tool
+exits when every matched subscriber has acknowledged it. Exit status: 0 delivered, 1 nobody
+took it within ``--timeout``, 2 bad value or arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from collections.abc import Sequence
+
+from drillstring_sim import topics
+from drillstring_sim.nodes._node_main import (
+    EXIT_FAILED,
+    StartupError,
+    Stopper,
+    run_node,
+    startup,
+)
+from drillstring_sim.nodes._ros_args import parse_ros_args
+
+PROG = "drillstring-wob"
+NODE = "drillstring_wob"
+#: Unit -> newtons. Case matters only where it must: ``mN`` (millinewton) is refused, not MN.
+UNITS = {"": 1.0, "N": 1.0, "n": 1.0, "kN": 1e3, "KN": 1e3, "kn": 1e3, "MN": 1e6}
+_VALUE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?nan|[-+]?inf)\s*"
+                    r"([A-Za-z]*)\s*$", re.IGNORECASE)
+
+
+def parse_wob(text: str) -> float:
+    """A WOB argument in newtons.
+
+    Raises
+    ------
+    ValueError
+        Naming the text and the rule: not a number with a unit N/kN/MN, NaN, infinite, < 0.
+
+    Examples
+    --------
+    >>> parse_wob("20kN"), parse_wob("20 kN"), parse_wob("20000"), parse_wob("0.02MN")
+    (20000.0, 20000.0, 20000.0, 20000.0)
+    """
+    m = _VALUE.match(text)
+    if not m:
+        raise ValueError(f"WOB {text!r}: expected a number with an optional unit N, kN or MN "
+                         "(e.g. 20kN, 20000)")
+    number, unit = m.groups()
+    if unit not in UNITS:
+        raise ValueError(f"WOB {text!r}: unknown unit {unit!r}; use N, kN or MN")
+    value = float(number) * UNITS[unit]
+    if math.isnan(value):
+        raise ValueError(f"WOB {text!r}: NaN is not a weight")
+    if math.isinf(value):
+        raise ValueError(f"WOB {text!r}: must be finite")
+    if value < 0:
+        raise ValueError(f"WOB {text!r}: must be >= 0 N")
+    return value + 0.0  # -0.0 -> 0.0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("value", help="weight on bit, e.g. 20kN, 20000, '20 kN', 0.02MN")
+    p.add_argument("--namespace", help=f"rig namespace (default {topics.DEFAULT_NAMESPACE}; "
+                   "or --ros-args -r __ns:=/NS)")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="longest wait for a subscriber and its acknowledgement (default 10 s)")
+    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    return p
+
+
+def _body(argv: Sequence[str], stopper: Stopper) -> int:
+    ra = startup(lambda: parse_ros_args(argv))
+    # "-5kN" is a (negative, hence refused) value, not an option: say so to argparse
+    rest = list(ra.rest)
+    for i, a in enumerate(rest):
+        if re.match(r"^-[\d.]", a) and "--" not in rest:
+            rest = [*rest[:i], "--", *rest[i:]]
+            break
+    args = build_parser().parse_args(rest)
+    value = startup(lambda: parse_wob(args.value))
+    if not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise StartupError(f"--timeout {args.timeout!r}: must be a finite number > 0")
+    namespace = args.namespace or ra.namespace or topics.DEFAULT_NAMESPACE
+    from drillstring_sim.ros import msgs
+    from drillstring_sim.ros.transport import create_transport
+
+    transport = startup(lambda: create_transport(args.backend))
+    stopper.on_stop(transport.interrupt)
+    try:
+        node = startup(lambda: transport.create_node(ra.node_name or NODE, namespace))
+        pub = node.create_publisher(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos)
+        # latched: a subscriber that matches later still gets the value from our history
+        pub.publish(msgs.Float64(data=value))
+        if not pub.wait_for_subscribers(1, args.timeout):
+            print(f"{PROG}: error: no subscriber on {pub.topic} within {args.timeout:g} s "
+                  "(is the plant running, in this namespace and ROS_DOMAIN_ID?)",
+                  file=sys.stderr)
+            return EXIT_FAILED
+        if not pub.wait_for_acks(args.timeout):
+            print(f"{PROG}: error: {pub.topic} = {value:g} N was not acknowledged within "
+                  f"{args.timeout:g} s", file=sys.stderr)
+            return EXIT_FAILED
+        print(f"{pub.topic} = {value:g} N delivered to {pub.matched_count()} subscriber(s)")
+    finally:
+        transport.close()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    return run_node(PROG, lambda stopper: _body(argv, stopper))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,82 @@
+"""The controller node's core with explicit time: the enable switch and bit-exact commands."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from drillstring_control import ConstantTorque, Measurement, PDController, PDGains
+from drillstring_control.nodes._controller_core import (
+    STATE_FIELDS,
+    ControllerCore,
+    measurement_from_joint_state,
+)
+
+M = Measurement(table_angle=10.0, bit_angle=9.0, table_speed=5.0, bit_speed=4.0)
+
+
+def test_pd_law_worked_by_hand_and_the_enable_switch():
+    # u = k1 (φt − φb) + k2 (vd − ωt) + k3 (vd − ωb) = 500·1 + 300·1 + 200·2 = 1200 N·m
+    c = ControllerCore(PDController(PDGains(500, 300, 200), vd=6.0, u0=3450.0, t_on=math.inf))
+    out = c.step(0.0, M)
+    assert out.command == 3450.0 and not out.enabled  # t_on = inf: open loop
+    c.on_enable(True)
+    out = c.step(0.01, M)
+    assert out.command == 1200.0 and out.enabled
+    assert (out.reference, out.feedback, out.error) == (6.0, 4.0, 2.0)
+    assert out.as_array() == [0.01, 6.0, 4.0, 2.0, 1200.0, 1.0]
+    c.on_enable(False)
+    assert c.step(0.02, M).command == 3450.0
+    assert c.counts == {"measurements": 3, "rejected_measurements": 0, "enable_messages": 2}
+    assert len(STATE_FIELDS) == len(out.as_array())
+
+
+def test_without_enable_the_law_switches_itself_at_t_on():
+    c = ControllerCore(PDController(t_on=1.0))
+    assert c.step(0.99, M).command == 3450.0
+    out = c.step(1.0, M)
+    assert out.command == 1200.0 and out.enabled
+
+
+@pytest.mark.parametrize("limit", [None, 1000.0])
+def test_enable_at_t_on_gives_the_same_floats_as_the_scheduled_law(limit):
+    sched = PDController(t_on=0.05, torque_limit=limit)
+    live = ControllerCore(PDController(t_on=math.inf, torque_limit=limit))
+    for k in range(10):
+        t = k * 0.01
+        m = Measurement(0.1 * k + 0.3, 0.07 * k, 5.0 + 0.013 * k, 4.0 - 0.37 * k)
+        if t >= 0.05 and live.enabled is None:
+            live.on_enable(True)
+        assert live.step(t, m).command == sched.update(t, 0.01, m)
+
+
+def test_constant_law_ignores_enable():
+    c = ControllerCore(ConstantTorque(u0=3450.0))
+    c.on_enable(True)
+    out = c.step(0.0, M)
+    assert out.command == 3450.0 and math.isnan(out.reference)
+
+
+def test_rejected_measurement_holds_the_last_command():
+    c = ControllerCore(PDController(t_on=0.0))
+    first = c.reject(0.0, "broken")
+    assert first.command == 3450.0  # u0 before any command
+    c.step(0.01, M)
+    assert c.reject(0.02, "broken").command == 1200.0
+    assert c.counts["rejected_measurements"] == 2
+    assert sum("rejected measurement" in t for _, t in c.drain_logs()) == 2  # two incidents
+
+
+@pytest.mark.parametrize(
+    "pos, vel",
+    [([1.0], [1.0]), ([1.0, 2.0], [1.0]), ([1.0, math.nan], [0.0, 0.0]), ([0, 0], [math.inf, 0])],
+)
+def test_bad_joint_states_are_refused(pos, vel):
+    with pytest.raises(ValueError):
+        measurement_from_joint_state(pos, vel)
+
+
+def test_measurement_takes_table_first_and_bit_last():
+    m = measurement_from_joint_state([1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0])
+    assert m == Measurement(1.0, 4.0, 5.0, 8.0)

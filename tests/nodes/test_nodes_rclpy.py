@@ -1,0 +1,42 @@
+"""The same nodes on the rclpy backend (needs a sourced ROS 2 Jazzy; skipped elsewhere)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.rclpy, pytest.mark.timeout(120)]
+
+rclpy = pytest.importorskip(
+    "rclpy", reason="rclpy is not importable: source a ROS 2 Jazzy install to run these"
+)
+
+
+def test_lockstep_rig_on_rclpy_equals_offline_sampled(h, tmp_path):
+    from drillstring_sim.scenario import load_scenario
+    from drillstring_sim.simulate import simulate
+
+    out = tmp_path / "live.npz"
+    cp = subprocess.run(
+        [sys.executable, "-m", "drillstring_sim.nodes.rig", "fig3_pd", "--duration", "35",
+         "--backend", "rclpy", "--save-result", str(out), "-q"],
+        env=h.node_env(h.new_domain()), cwd=tmp_path, capture_output=True, text=True,
+        timeout=110, check=False)
+    assert cp.returncode == 0, cp.stderr
+    sc = replace(load_scenario("fig3_pd"), duration=35.0)
+    r = simulate(sc.with_overrides(control_mode="sampled", control_period=0.01))
+    live = np.load(out)
+    assert np.array_equal(live["position"], r.position)
+    assert np.array_equal(live["commands"], r.table_torque)
+
+
+def test_plant_on_rclpy_exits_2_on_a_bad_parameter(h):
+    cp = subprocess.run(
+        [sys.executable, "-m", "drillstring_sim.nodes.plant", "--backend", "rclpy",
+         "--ros-args", "-p", "wob:=-1.0"], env=h.node_env(h.new_domain()),
+        capture_output=True, text=True, timeout=60, check=False)
+    assert cp.returncode == 2 and "wob" in cp.stderr

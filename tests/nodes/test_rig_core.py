@@ -1,0 +1,80 @@
+"""The launcher's pure parts: scenario -> params round trip, event schedule, collected result."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from drillstring_control import ConstantTorque, PDController, PDGains
+from drillstring_control.config import controller_from_params
+from drillstring_sim.nodes._rig_core import (
+    EventSchedule,
+    LiveResult,
+    controller_params,
+    plant_params,
+    write_params_file,
+)
+from drillstring_sim.params_file import load_params, node_params
+from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
+from drillstring_sim.scenario import CONTROLLER_NODE, PLANT_NODE, Scenario, preset
+
+MS = 1_000_000
+
+
+def test_params_file_round_trip_is_exact(tmp_path):
+    cfg = replace(preset("fig3_pd").plant, wob=12345.678901234567, physics_step=0.001,
+                  safe_torque=-0.1, friction_law="karnopp_coulomb")
+    ctrl = PDController(PDGains(500.1, 300.2, 200.3), vd=5.9, u0=3450.5, t_on=33.0,
+                        torque_limit=9000.0)
+    f = write_params_file(tmp_path / "p.yaml", plant_params(cfg), controller_params(ctrl))
+    doc = load_params(f)
+    assert plant_config_from_params(node_params(doc, PLANT_NODE)) == cfg
+    assert controller_from_params(node_params(doc, CONTROLLER_NODE)) == ctrl
+    inf = controller_from_params(controller_params(ctrl, t_on=math.inf))
+    assert inf == replace(ctrl, t_on=math.inf)
+    const = ConstantTorque(1.5)
+    assert controller_from_params(controller_params(const)) == const
+
+
+def test_event_schedule_hands_out_events_one_sample_ahead():
+    sc = Scenario(name="x", plant=PlantConfig(wob=30e3), controller=PDController(t_on=33.0),
+                  wob_schedule=((0.0, 25e3), (200.0, 20e3), (200.005, 15e3)))
+    s = EventSchedule(sc, 10 * MS)
+    assert s.initial_wob == 25e3 and s.controller_t_on == math.inf
+    assert s.due(0) == []
+    assert [(e.kind, e.value) for e in s.due(32_990 * MS)] == [("enable", True)]
+    assert s.due(33_000 * MS) == []
+    (w,) = s.due(199_990 * MS)
+    assert (w.t_ns, w.value) == (200_000 * MS, 20e3)
+    (w,) = s.due(200_000 * MS)  # between grid points: at the next sample
+    assert w.value == 15e3
+    assert s.due(10**15) == []
+
+
+@pytest.mark.parametrize("t_on, expect", [(0.0, 0.0), (-1.0, -1.0), (math.inf, math.inf)])
+def test_switch_at_or_before_start_or_never_is_a_parameter(t_on, expect):
+    s = EventSchedule(Scenario(name="x", controller=PDController(t_on=t_on)), 10 * MS)
+    assert s.controller_t_on == expect and s.events == []
+
+
+def test_constant_controller_has_no_switch():
+    s = EventSchedule(Scenario(name="x", controller=ConstantTorque()), 10 * MS)
+    assert s.controller_t_on is None and s.events == []
+
+
+def test_live_result_holds_commands_and_wob():
+    live = LiveResult(30e3)
+    names = ("t", "b")
+    live.on_sample(0, names, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+    live.on_command(3450.0)
+    live.wob_from_next_sample(20e3)
+    live.on_sample(10 * MS, names, [0.1, 0.0], [1.0, -0.5], [3450.0, -7.0])
+    r = live.result(vd=6.0)
+    assert list(r.t) == [0.0, 0.01] and list(r.wob) == [30e3, 20e3]
+    assert list(r.table_torque) == [3450.0, 3450.0]  # no command yet for the last: the drive's
+    assert list(r.drive_torque) == [0.0, 3450.0] and list(r.bit_torque) == [0.0, -7.0]
+    assert list(r.mode) == [0, -1] and r.vd == 6.0 and r.disk_names == names
+    assert np.array_equal(r.position, [[0.0, 0.0], [0.1, 0.0]])
