@@ -5,6 +5,10 @@
   export BAG --csv DIR [--topics T ...]
                                     one CSV per topic, flattened fields
   repair SRC [-o DST]               rewrite a truncated recording (e.g. after SIGKILL) whole
+  metrics BAG [--namespace NS] [--t-from S] [--json]
+                                    the metrics summary of the run (as drillstring-sim prints
+                                    it), from joint_states, wob and table_torque; works on
+                                    offline bags and live recordings alike
 """
 
 from __future__ import annotations
@@ -15,10 +19,15 @@ import warnings
 from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from drillstring_sim.bag.export import export_csv
 from drillstring_sim.bag.reader import BagInfo, BagRecoveryWarning, open_bag, repair
 from drillstring_sim.errors import DrillStringError
+
+if TYPE_CHECKING:
+    from drillstring_sim.metrics import Metrics
+    from drillstring_sim.result import SimResult
 
 PROG = "drillstring-bag"
 
@@ -62,6 +71,14 @@ def _parser() -> argparse.ArgumentParser:
         "-o", "--output", type=Path, metavar="DST", help="output (default SRC.repaired.mcap)"
     )
     p.set_defaults(func=_cmd_repair)
+
+    p = sub.add_parser("metrics", help="metrics summary of a rig run")
+    p.add_argument("bag", type=Path, metavar="BAG", help="the .mcap file")
+    p.add_argument("--namespace", default="/drillstring", help="the rig's namespace in the bag")
+    p.add_argument("--t-from", type=float, default=0.0, metavar="S",
+                   help="start of the settling search, s of sim time (e.g. controller on)")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.set_defaults(func=_cmd_metrics)
     return parser
 
 
@@ -90,6 +107,43 @@ def _cmd_repair(args: argparse.Namespace) -> int:
         state += f", {report.bad_chunks} damaged chunk(s)"
     print(f"{report.dst}: {report.messages} messages ({state})")
     return 0
+
+
+def _cmd_metrics(args: argparse.Namespace) -> int:
+    import json
+
+    from drillstring_sim.bag.to_result import result_from_bag
+
+    result = result_from_bag(args.bag, namespace=args.namespace)
+    summary = metrics_summary(result, t_from=args.t_from)
+    if args.json:
+        print(json.dumps({"bag": str(args.bag), "samples": len(result.t), **summary.as_dict()}))
+    else:
+        print(f"{args.bag}: {len(result.t)} samples, t = {result.t[0]:g} .. {result.t[-1]:g} s")
+        print(summary.format_table())
+    return 0
+
+
+def metrics_summary(result: SimResult, t_from: float = 0.0) -> Metrics:
+    """:func:`drillstring_sim.metrics.summary` with windows that fit the run, as drillstring-sim
+    uses them: 10 s final average and 20 s severity window, at most half the run each.
+
+    Parameters
+    ----------
+    result : SimResult
+        E.g. from :func:`~drillstring_sim.bag.to_result.result_from_bag`.
+    t_from : float, s
+        Start of the settling search (clipped to the run).
+    """
+    from drillstring_sim import metrics
+
+    duration = float(result.t[-1] - result.t[0])
+    return metrics.summary(
+        result,
+        t_from=min(max(t_from, float(result.t[0])), float(result.t[-1])),
+        final_window_s=min(10.0, duration / 2),
+        severity_window_s=min(20.0, duration / 2),
+    )
 
 
 def format_info(info: BagInfo) -> str:

@@ -1,0 +1,482 @@
+"""drillstring-record: record the rig's topics from DDS into a rosbag2-compatible MCAP file.
+
+Node ``drillstring_recorder``. By default it records every rig topic under NAMESPACE
+(the table in drillstring_sim.topics) plus /clock and /diagnostics; TOPIC arguments pick a
+subset (relative names resolve under NAMESPACE). Payloads are stored as the CDR bytes
+received from DDS, padding included (the dds backend's raw subscriptions); a backend
+without raw samples (rclpy) gets the decoded sample re-encoded with msgs.encode, which is
+the same classic CDR minus any trailing alignment padding the sender added. Channels
+carry the QoS the rig's publishers offer (topics.py); subscriptions are reliable where
+the offer is, KEEP_ALL, and TRANSIENT_LOCAL for latched topics, so the last WOB and
+controller enable sent before the recorder started are captured.
+
+Times (--clock):
+  sim   log_time is sim time: the value of the last /clock message *sent* at or before the
+        message was sent (both by the senders' DDS source timestamps), 0 before the first
+        /clock. In a lockstep run the plant sends /clock = t_k, then sample k, and the
+        controller's command for sample k is sent before /clock = t_k+1, so all of them get
+        log_time t_k. A message is written once a later /clock has arrived, or when no
+        /clock has arrived for 0.1 s (wall), so late deliveries are ordered correctly.
+  wall  log_time is the wall-clock (system, ns since the epoch) receive time.
+  auto  (default) sim if a /clock message arrives within --clock-wait s of the first
+        message on a topic that is not latched, else wall; fixed for the whole file.
+        (Latched setpoints such as WOB are sent at start-up, long before the plant's
+        first /clock, so they do not start the wait.) Messages are held in memory until
+        the choice is made.
+publish_time is the header stamp of messages that have one (JointState, DiagnosticArray),
+the clock value of /clock, else log_time.
+
+Durability: a chunk is flushed to the OS at least every --flush-interval s (1 s), so a
+SIGKILL loses at most about that much; `drillstring-bag repair` rewrites such a file whole.
+SIGINT/SIGTERM finish the file (summary, indexes) and exit 0. An output that cannot be
+created is exit 2 before anything is recorded; a write error while recording (disk full)
+stops the recording with a message and exit 1, leaving the file readable up to its last
+flushed chunk.
+
+Once its subscriptions exist it prints the line `ready` on stdout (flushed); everything
+else goes to stderr. At exit it reports messages received and written, per topic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import bisect
+import signal
+import struct
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from drillstring_sim.errors import BagError, DrillStringError, ParameterError, UnknownNameError
+from drillstring_sim.ros.qos import QosProfile
+from drillstring_sim.timebase import stamp_to_ns
+from drillstring_sim.topics import ALL_TOPICS, CLOCK_TOPIC, DEFAULT_NAMESPACE, TopicSpec
+
+PROG = "drillstring-record"
+NODE_NAME = "drillstring_recorder"
+ClockMode = Literal["sim", "wall", "auto"]
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+#: Types whose first member is a std_msgs/Header (or, for Clock, a Time): their stamp sits
+#: right after the 4-byte CDR header, int32 sec then uint32 nanosec.
+_STAMPED = frozenset(
+    {"sensor_msgs/msg/JointState", "diagnostic_msgs/msg/DiagnosticArray", "rosgraph_msgs/msg/Clock"}
+)
+_LE, _BE = struct.Struct("<iI"), struct.Struct(">iI")
+#: Wall time without a new /clock after which held messages are written anyway, s.
+CLOCK_HOLD_S = 0.1
+#: Poll period of the take loop, s. The readers keep every sample (KEEP_ALL) meanwhile, so
+#: polling in batches instead of waking per sample only adds latency, and saves the
+#: per-wake-up cost (a take on every subscription) that dominates at 1 kHz.
+POLL_S = 0.01
+
+
+def stamp_of(type_name: str, data: bytes) -> int | None:
+    """Sender time stamp of a serialized message, ns, or None (no stamp, negative, short).
+
+    Parameters
+    ----------
+    type_name : str
+        ROS type name; only :data:`_STAMPED` types have a stamp.
+    data : bytes
+        Classic CDR including the 4-byte encapsulation header.
+    """
+    if type_name not in _STAMPED or len(data) < 12:
+        return None
+    sec, nanosec = (_LE if data[1] == 1 else _BE).unpack_from(data, 4)
+    if sec < 0 or nanosec >= 1_000_000_000:
+        return None
+    return stamp_to_ns(sec, nanosec)
+
+
+def recorder_qos(offered: QosProfile) -> QosProfile:
+    """The reader QoS that matches a publisher offering ``offered`` and never drops.
+
+    Reliability and durability as offered (a RELIABLE reader does not match a BEST_EFFORT
+    writer, a TRANSIENT_LOCAL reader does not match a VOLATILE one; TRANSIENT_LOCAL fetches
+    the latched value), history KEEP_ALL so a slow take loop queues instead of losing.
+    """
+    return QosProfile("keep_all", max(offered.depth, 1), offered.reliability, offered.durability)
+
+
+@dataclass
+class TopicStats:
+    """Per-topic counters: messages received from DDS and written to the bag."""
+
+    received: int = 0
+    written: int = 0
+
+
+@dataclass
+class Sequencer:
+    """Assigns log and publish times and releases messages in order (no I/O, no clock).
+
+    Parameters
+    ----------
+    types : dict
+        Topic -> ROS type name.
+    mode : {"sim", "wall", "auto"}
+        See the module docstring.
+    clock_topic : str
+        Topic carrying ``rosgraph_msgs/Clock``.
+    clock_wait_s : float, s
+        ``auto``: how long after the first message on a topic not in ``latched`` to wait for
+        a /clock before choosing wall.
+    hold_s : float, s
+        ``sim``: how long without a new /clock before held messages are released.
+    latched : frozenset of str
+        Topics whose messages do not start the ``auto`` wait (latched setpoints).
+    """
+
+    types: dict[str, str]
+    mode: ClockMode = "auto"
+    clock_topic: str = CLOCK_TOPIC.name
+    clock_wait_s: float = 2.0
+    hold_s: float = CLOCK_HOLD_S
+    latched: frozenset[str] = frozenset()
+    chosen: Literal["sim", "wall"] | None = None
+    # entries: (source ns, 0 for /clock else 1, arrival index, topic, data, receive ns, mono s)
+    _pending: list[tuple] = field(default_factory=list)
+    _index: int = 0
+    _now_clock: int = 0
+    _newest_clock_src: int = -1
+    _last_clock_mono: float | None = None
+    _first_mono: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("sim", "wall", "auto"):
+            raise ParameterError(f"clock mode {self.mode!r}: must be sim, wall or auto")
+        if self.mode != "auto":
+            self.chosen = self.mode
+
+    @property
+    def pending(self) -> int:
+        """Messages held, not yet released."""
+        return len(self._pending)
+
+    def add(self, topic: str, data: bytes, source_ns: int, receive_ns: int, mono: float) -> None:
+        """Queue one received message.
+
+        Parameters
+        ----------
+        topic : str
+        data : bytes
+            CDR as received.
+        source_ns : int, ns
+            Sender's wall-clock write time (DDS source timestamp); ``receive_ns`` if unknown.
+        receive_ns : int, ns
+            Local wall-clock receive time.
+        mono : float, s
+            Local monotonic receive time (for the hold and wait timers).
+        """
+        is_clock = topic == self.clock_topic and stamp_of(self.types[topic], data) is not None
+        self._pending.append(
+            (source_ns, 0 if is_clock else 1, self._index, topic, data, receive_ns, mono)
+        )
+        self._index += 1
+        if self._first_mono is None and topic not in self.latched:
+            self._first_mono = mono
+        if is_clock:
+            self._last_clock_mono = mono
+            self._newest_clock_src = max(self._newest_clock_src, source_ns)
+            if self.chosen is None:
+                self.chosen = "sim"
+
+    def release(self, now_mono: float, final: bool = False) -> list[tuple[str, bytes, int, int]]:
+        """Messages ready to write, in order, as ``(topic, data, log_ns, publish_ns)``.
+
+        Parameters
+        ----------
+        now_mono : float, s
+            Current monotonic time.
+        final : bool
+            Release everything (shutdown); ``auto`` without any /clock then means wall.
+        """
+        if not self._pending:
+            return []
+        if self.chosen is None:
+            first = self._first_mono
+            if not final and (first is None or now_mono - first < self.clock_wait_s):
+                return []
+            self.chosen = "wall"
+        if self.chosen == "wall":
+            out = [(e[3], e[4], e[5], self._publish(e[3], e[4], e[5])) for e in self._pending]
+            self._pending.clear()
+            return out
+        return self._release_sim(now_mono, final)
+
+    def _release_sim(self, now_mono: float, final: bool) -> list[tuple[str, bytes, int, int]]:
+        pending = self._pending
+        pending.sort()
+        since = self._last_clock_mono if self._last_clock_mono is not None else pending[0][6]
+        if final or now_mono - since >= self.hold_s:
+            cut = len(pending)
+        else:
+            # everything sent at or before the newest /clock (ties: /clock sorts first)
+            cut = bisect.bisect_right(pending, (self._newest_clock_src, 2))
+        out = []
+        now = self._now_clock
+        for e in pending[:cut]:
+            topic, data = e[3], e[4]
+            if e[1] == 0:
+                now = stamp_of(self.types[topic], data)  # type: ignore[assignment]
+            out.append((topic, data, now, self._publish(topic, data, now)))
+        self._now_clock = now
+        del pending[:cut]
+        return out
+
+    def _publish(self, topic: str, data: bytes, log_ns: int) -> int:
+        stamp = stamp_of(self.types[topic], data)
+        return log_ns if stamp is None else stamp
+
+
+def _subscribe(
+    node: Any, topic: str, type_name: str, qos: QosProfile,
+    on_raw: Callable[[str, bytes, int], None],
+) -> Any:
+    """Subscribe handing over raw CDR; falls back to re-encoding decoded samples.
+
+    The fallback (a transport without ``create_raw_subscription``) stores
+    ``msgs.encode(decoded)``: byte-identical to the wire for classic CDR except for the
+    trailing alignment padding some writers add (e.g. Cyclone pads a Bool to 8 bytes), and
+    without the sender's source timestamp (the receive time is used instead).
+    """
+    if hasattr(node, "create_raw_subscription"):
+        return node.create_raw_subscription(
+            topic, type_name, qos, lambda s: on_raw(topic, s.data, s.source_timestamp_ns)
+        )
+    from drillstring_sim.ros.msgs import encode
+
+    return node.create_subscription(
+        topic, type_name, qos, lambda m: on_raw(topic, encode(m), time.time_ns())
+    )
+
+
+class Recorder:
+    """The recorder node: subscriptions feeding a :class:`Sequencer` feeding a BagWriter.
+
+    Parameters
+    ----------
+    node : Node
+        Transport node to subscribe with.
+    writer : BagWriter
+        Open writer (the recorder registers the topics).
+    specs : sequence of (str, TopicSpec)
+        Resolved topic name and its spec.
+    clock : {"sim", "wall", "auto"}
+    clock_wait_s : float, s
+    """
+
+    def __init__(
+        self, node: Any, writer: Any, specs: Sequence[tuple[str, TopicSpec]],
+        clock: ClockMode = "auto", clock_wait_s: float = 2.0,
+    ) -> None:
+        self.node, self.writer = node, writer
+        #: Whether the transport hands over the received bytes and source timestamps.
+        self.raw = hasattr(node, "create_raw_subscription")
+        self.stats = {name: TopicStats() for name, _ in specs}
+        self.skipped: dict[str, str] = {}
+        self.sequencer = Sequencer(
+            {name: spec.type_name for name, spec in specs},
+            mode=clock, clock_wait_s=clock_wait_s,
+            latched=frozenset(n for n, sp in specs if sp.qos.durability == "transient_local"),
+        )
+        self._seq: dict[str, int] = {}
+        add = self.sequencer.add
+        stats = self.stats
+
+        def on_raw(topic: str, data: bytes, source_ns: int) -> None:
+            stats[topic].received += 1
+            add(topic, data, source_ns, time.time_ns(), time.monotonic())
+
+        # /clock last: each dispatch then takes a /clock after the samples sent before it
+        ordered = sorted(specs, key=lambda s: s[0] == CLOCK_TOPIC.name)
+        self.subscriptions = []
+        for name, spec in ordered:
+            try:
+                sub = _subscribe(node, name, spec.type_name, recorder_qos(spec.qos), on_raw)
+            except UnknownNameError as exc:  # a type the transport has no class for
+                self.skipped[name] = str(exc)
+                del self.stats[name]
+                continue
+            writer.add_topic(name, spec.type_name, spec.qos)
+            self.subscriptions.append(sub)
+
+    @property
+    def received(self) -> int:
+        """Messages received from DDS."""
+        return sum(s.received for s in self.stats.values())
+
+    @property
+    def written(self) -> int:
+        """Messages written to the bag."""
+        return sum(s.written for s in self.stats.values())
+
+    def service(self, final: bool = False) -> int:
+        """Write what the sequencer releases, let the writer flush on time; returns writes.
+
+        Raises
+        ------
+        BagError
+            On a write error (e.g. disk full); the writer has abandoned the file then.
+        """
+        out = self.sequencer.release(time.monotonic(), final)
+        write, stats, seq = self.writer.write, self.stats, self._seq
+        for topic, data, log_ns, pub_ns in out:
+            n = seq.get(topic, 0) + 1
+            seq[topic] = n
+            write(topic, data, log_ns, pub_ns, sequence=n & 0xFFFFFFFF)
+            stats[topic].written += 1
+        self.writer.maybe_flush()
+        return len(out)
+
+    def report(self) -> str:
+        """Multi-line summary: totals, then one line per topic."""
+        clock = self.sequencer.chosen or "undecided"
+        lines = [f"received {self.received}, written {self.written}, clock {clock}"]
+        for name, st in sorted(self.stats.items()):
+            flag = "" if st.received == st.written else "  (NOT ALL WRITTEN)"
+            lines.append(f"  {name}: received {st.received}, written {st.written}{flag}")
+        for name, why in sorted(self.skipped.items()):
+            lines.append(f"  {name}: not recorded ({why})")
+        return "\n".join(lines)
+
+
+def resolve_topics(namespace: str, topics: Sequence[str] | None) -> list[tuple[str, TopicSpec]]:
+    """Resolved names and specs to record: all rig topics, or the named subset.
+
+    Raises
+    ------
+    ParameterError
+        If a name is not one of the rig's topics under ``namespace``.
+    """
+    from drillstring_sim.ros import names
+
+    ns = names.normalize_namespace(namespace)
+    table = {spec.resolve(ns): spec for spec in ALL_TOPICS}
+    if not topics:
+        return list(table.items())
+    chosen = {}
+    for t in topics:
+        full = names.resolve_topic_name(t, ns)
+        if full not in table:
+            raise ParameterError(
+                f"topic {t!r} ({full}) is not a rig topic; known: {', '.join(sorted(table))}"
+            )
+        chosen[full] = table[full]
+    return list(chosen.items())
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("topics", nargs="*", metavar="TOPIC", help="topics to record (default all)")
+    p.add_argument("-o", "--output", default="run.mcap", metavar="BAG.mcap",
+                   help="output file (default run.mcap); overwritten")
+    p.add_argument("--namespace", default=DEFAULT_NAMESPACE, help="the rig's namespace")
+    p.add_argument("--clock", choices=("sim", "wall", "auto"), default="auto",
+                   help="time base of log_time (default auto)")
+    p.add_argument("--clock-wait", type=float, default=2.0, metavar="S",
+                   help="auto: wait this long for /clock after the first message on a "
+                   "topic that is not latched (s, default 2)")
+    p.add_argument("--flush-interval", type=float, default=1.0, metavar="S",
+                   help="flush a chunk at least this often, wall s (default 1)")
+    p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
+    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto",
+                   help="transport backend (default: rclpy if importable, else dds)")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="stop by itself after this many wall seconds")
+    return p
+
+
+def _err(msg: str) -> None:
+    print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Record until SIGINT/SIGTERM (or ``--duration``); returns the exit status."""
+    from drillstring_sim.bag.writer import BagWriter
+    from drillstring_sim.ros.transport import create_transport
+
+    if args.clock_wait < 0 or args.flush_interval <= 0:
+        raise ParameterError("--clock-wait must be >= 0 s and --flush-interval > 0 s")
+    specs = resolve_topics(args.namespace, args.topics)
+    out = Path(args.output)
+    stop = False
+
+    def on_signal(signum: int, frame: object) -> None:
+        nonlocal stop
+        stop = True
+        transport.interrupt()
+
+    writer = BagWriter(out, compression=args.compression,
+                       flush_interval_s=args.flush_interval, atomic=False)
+    try:
+        transport = create_transport(args.backend)
+    except BaseException:
+        writer.close()
+        raise
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    status = EXIT_OK
+    try:
+        node = transport.create_node(NODE_NAME, args.namespace)
+        rec = Recorder(node, writer, specs, clock=args.clock, clock_wait_s=args.clock_wait)
+        for name, why in rec.skipped.items():
+            _err(f"warning: not recording {name}: {why}")
+        if not rec.raw:
+            _err(f"warning: the {transport.backend} transport hands over no raw samples: "
+                 "storing re-encoded CDR, and sim log times follow the arrival order")
+        print("ready", flush=True)
+        _err(f"recording {len(rec.subscriptions)} topics to {out} ({transport.backend})")
+        end = None if args.duration is None else time.monotonic() + args.duration
+        try:
+            while not stop and (end is None or time.monotonic() < end):
+                next_poll = time.monotonic() + POLL_S
+                while transport.spin_once(0.0) and not stop:  # everything waiting
+                    pass
+                rec.service()
+                pause = next_poll - time.monotonic()
+                if pause > 0 and not stop:
+                    time.sleep(pause)  # a signal ends it early enough: at most POLL_S
+            while transport.spin_once(0.0):  # what arrived before the stop
+                pass
+            rec.service(final=True)
+            writer.close()
+        except BagError as exc:
+            status = EXIT_FAILED
+            _err(f"error: {exc}; recording stopped after {writer.message_count} messages, {out} "
+                 "is readable up to its last flushed chunk (drillstring-bag repair "
+                 "rewrites it whole)")
+        _err(f"{'finished' if status == EXIT_OK else 'stopped'} {out}: {rec.report()}")
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if not writer.closed:
+            try:
+                writer.close()
+            except BagError as exc:
+                _err(f"error: {exc}")
+                status = EXIT_FAILED
+        transport.close()
+    return status
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``drillstring-record``: 0 ok, 1 stopped by a write error, 2 bad input."""
+    args = build_parser().parse_args(argv)
+    try:
+        return run(args)
+    except KeyboardInterrupt:
+        _err("interrupted")
+        return 130
+    except (DrillStringError, ValueError, OSError) as exc:
+        _err(f"error: {exc}")
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())
