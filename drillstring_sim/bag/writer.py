@@ -306,11 +306,11 @@ class BagWriter:
         seq = _uint(sequence, "sequence", 2**32)
         try:
             self._mcap.add_message(channel_id, log_time, bytes(data), publish_time, seq)
-            self._count += 1
-            self._pending += 1
-            self.maybe_flush()
         except OSError as exc:
             raise self._fail("write", exc) from exc
+        self._count += 1
+        self._pending += 1
+        self.maybe_flush()  # raises its own BagError on an I/O error
 
     def maybe_flush(self) -> bool:
         """Flush if ``flush_interval_s`` of wall time has passed since the last flush.
