@@ -158,3 +158,20 @@ def ensure_domain(domain_id: int, network: bool | None = None) -> ConfigChoice:
                 ) from exc
         _domains[domain_id] = (choice, domain)
         return choice
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the rig's loopback configuration, e.g. for ``CYCLONEDDS_URI`` of other ROS nodes.
+
+    ``python -m drillstring_sim.ros.dds.config > rig-lo.xml`` then
+    ``export CYCLONEDDS_URI=file://$PWD/rig-lo.xml`` gives rmw_cyclonedds nodes on the same host
+    the very configuration the rig uses, so they discover each other whatever the start order.
+    """
+    import sys
+
+    sys.stdout.write(LOOPBACK_XML)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
