@@ -163,7 +163,7 @@ def ensure_domain(domain_id: int, network: bool | None = None) -> ConfigChoice:
 def main(argv: list[str] | None = None) -> int:
     """Print the rig's loopback configuration, e.g. for ``CYCLONEDDS_URI`` of other ROS nodes.
 
-    ``python -m drillstring_sim.ros.dds.config > rig-lo.xml`` then
+    ``python -m drillstring_sim.ros.dds > rig-lo.xml`` then
     ``export CYCLONEDDS_URI=file://$PWD/rig-lo.xml`` gives rmw_cyclonedds nodes on the same host
     the very configuration the rig uses, so they discover each other whatever the start order.
     """
