@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 from drillstring_sim.errors import ParameterError, UnknownNameError
+from drillstring_sim.physics.torque import AffineTorque
 
 
 class Measurement(NamedTuple):
@@ -63,6 +64,17 @@ class Controller(ABC):
         :meth:`command`.
         """
         return self.command
+
+    def affine_law(self, t_start: float, n_disks: int) -> AffineTorque | None:
+        """The law on the interval starting at ``t_start`` (s) as ``u = gain · x + offset``.
+
+        ``x`` is the chain state ``(φ_0..φ_{N-1}, ω_0..ω_{N-1})`` of an ``n_disks`` chain
+        (table first, bit last). Returns None when the law is not affine there (e.g. a
+        saturating law), in which case integrators call :meth:`on_interval` instead. The
+        default is None; laws that are affine say so, which lets the exponential
+        integrator fold the feedback into the chain's linear dynamics.
+        """
+        return None
 
     def update(self, t: float, dt: float, m: Measurement) -> float:
         if not dt >= 0.0:

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from drillstring_control.base import Controller, Measurement
 from drillstring_sim.physics._checks import finite
+from drillstring_sim.physics.torque import AffineTorque
 
 
 @dataclass(frozen=True)
@@ -26,3 +27,6 @@ class ConstantTorque(Controller):
 
     def command(self, t: float, m: Measurement) -> float:
         return self.u0
+
+    def affine_law(self, t_start: float, n_disks: int) -> AffineTorque:
+        return AffineTorque((), self.u0)

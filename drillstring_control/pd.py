@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from drillstring_control.base import Controller, Measurement, check_limit, saturate
 from drillstring_sim.errors import ParameterError
 from drillstring_sim.physics._checks import finite, non_negative
+from drillstring_sim.physics.torque import AffineTorque
 
 
 @dataclass(frozen=True)
@@ -95,3 +96,22 @@ class PDController(Controller):
             return lambda t, m: saturate(self.law(m), limit)
         u0 = saturate(self.u0, self.torque_limit)
         return lambda t, m: u0
+
+    def affine_law(self, t_start: float, n_disks: int) -> AffineTorque | None:
+        """Eq. 3 as ``gain · x + offset`` on ``t >= t_on``; the held ``u0`` before.
+
+        With x = (φ_0..φ_{N-1}, ω_0..ω_{N-1}): gain k1 on φ_0, −k1 on φ_{N-1}, −k2 on ω_0,
+        −k3 on ω_{N-1}; offset (k2 + k3) vd. None with a torque limit (saturation is not
+        affine).
+        """
+        if t_start < self.t_on:
+            return AffineTorque((), saturate(self.u0, self.torque_limit))
+        if self.torque_limit is not None:
+            return None
+        g = self.gains
+        gain = [0.0] * (2 * n_disks)
+        gain[0] = g.k1
+        gain[n_disks - 1] = -g.k1
+        gain[n_disks] = -g.k2
+        gain[2 * n_disks - 1] = -g.k3
+        return AffineTorque(tuple(gain), (g.k2 + g.k3) * self.vd)

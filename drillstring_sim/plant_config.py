@@ -36,7 +36,7 @@ class PlantConfig:
     publish_period : float, s
         Period of ``joint_states`` and the velocity topics.
     integrator : str
-        Runge-Kutta method name (``rk4``).
+        Integration method name: ``rk4`` (the live default) or ``expo`` (exact for the linear part; see ``drillstring_sim.physics.stepper``).
     initial_torque : float, N·m
         Table torque held before the first command arrives.
     watchdog_timeout : float, s

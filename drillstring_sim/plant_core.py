@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from drillstring_sim.errors import ParameterError
 from drillstring_sim.physics._checks import finite, non_negative
 from drillstring_sim.physics.model import MODE_NAMES, bit_torque
-from drillstring_sim.physics.stepper import HybridStepper, TorqueInput
+from drillstring_sim.physics.stepper import GridSamples, HybridStepper, TorqueInput, held
 from drillstring_sim.plant_config import PlantConfig
 
 
@@ -73,10 +73,8 @@ class PlantCore:
 
     @staticmethod
     def _hold(u: float) -> TorqueInput:
-        def held(t: float, x: Sequence[float]) -> float:
-            return u
-
-        return held
+        # An AffineTorque with no gain: a constant to Runge-Kutta, an input expo can fold in.
+        return held(u)
 
     @property
     def t(self) -> float:
@@ -102,6 +100,14 @@ class PlantCore:
             raise ParameterError(f"t_end = {t_end!r} s is before the plant's time {self.t!r} s")
         self.stepper.advance(t_end, law or self._held, self.wob)
 
+    def advance_grid(self, t_end: float, n: int, law: TorqueInput | None = None,
+                     out: GridSamples | None = None) -> GridSamples:
+        """Integrate to ``t_end`` (s) as :meth:`advance`, returning the states at ``n``
+        equally spaced times up to ``t_end`` (see :meth:`HybridStepper.advance_grid`)."""
+        if t_end < self.stepper.t:
+            raise ParameterError(f"t_end = {t_end!r} s is before the plant's time {self.t!r} s")
+        return self.stepper.advance_grid(t_end, law or self._held, self.wob, n, out)
+
     def sample(self) -> PlantSample:
         x = self.stepper.x
         n = self.model.n
@@ -123,4 +129,6 @@ class PlantCore:
             "n_events": s.n_events,
             "n_sticks": s.n_sticks,
             "n_slips": s.n_slips,
+            "n_rejected": s.n_rejected,
+            "n_fallback": s.n_fallback,
         }

@@ -7,7 +7,8 @@ A scenario file names a ROS 2 parameter file for the plant and controller
     description: PD switched on at 33 s
     params_file: ../paper.yaml        # relative to the scenario file; optional
     duration: 500.0                   # s
-    physics_step: 0.01                # s, overrides the plant's
+    physics_step: 0.01                # s, overrides the plant's (base step)
+    integrator: expo                  # overrides the plant's (stepper method)
     control_mode: continuous          # or sampled
     control_period: 0.01              # s (sampled mode)
     controller: {controller: pd, t_on: 33.0}     # overrides of drillstring_controller params
@@ -45,6 +46,7 @@ SCENARIO_KEYS = frozenset(
         "params_file",
         "duration",
         "physics_step",
+        "integrator",
         "control_mode",
         "control_period",
         "controller",
@@ -161,8 +163,9 @@ def scenario_from_mapping(
         if key in doc and not isinstance(doc[key], Mapping):
             raise ConfigError(f"{where}: {key} must be a map of parameter overrides")
     plant_p = {**node_params(params, PLANT_NODE), **dict(doc.get("plant") or {})}
-    if "physics_step" in doc:
-        plant_p["physics_step"] = doc["physics_step"]
+    for key in ("physics_step", "integrator"):
+        if key in doc:
+            plant_p[key] = doc[key]
     ctrl_p = {**node_params(params, CONTROLLER_NODE), **dict(doc.get("controller") or {})}
     plant = plant_config_from_params(plant_p, where=f"{where}: plant")
     controller = controller_from_params(ctrl_p, where=f"{where}: controller")
@@ -219,6 +222,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "description": "Fig. 2: open loop, u0 = 3450 N·m, WOB 30 kN, from rest",
         "duration": 200.0,
         "physics_step": 0.01,
+        "integrator": "expo",
         "controller": {"controller": "constant", "u0": 3450.0},
     },
     "fig3_pd": {
@@ -226,6 +230,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "description": "Fig. 3/4: u0 = 3450 N·m, PD (eq. 3) switched on at 33 s, WOB 30 kN",
         "duration": 500.0,
         "physics_step": 0.01,
+        "integrator": "expo",
         "controller": {"controller": "pd", "u0": 3450.0, "t_on": 33.0},
     },
     "fig5_wob_steps": {
@@ -233,6 +238,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "description": "Fig. 5/6: as fig3, WOB 30 -> 20 -> 10 kN at 200 s and 350 s",
         "duration": 500.0,
         "physics_step": 0.01,
+        "integrator": "expo",
         "controller": {"controller": "pd", "u0": 3450.0, "t_on": 33.0},
         "wob_schedule": [[200.0, 20000.0], [350.0, 10000.0]],
     },

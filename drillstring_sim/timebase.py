@@ -15,7 +15,7 @@ def s_to_ns(t: float) -> int:
     """Seconds to integer nanoseconds (rounded to nearest)."""
     if not math.isfinite(t):
         raise ValueError(f"time {t!r} s is not finite")
-    return int(round(t * NS_PER_S))
+    return round(t * NS_PER_S)
 
 
 def ns_to_s(t_ns: int) -> float:

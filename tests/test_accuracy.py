@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -23,12 +23,12 @@ def scenario(name: str, mode: str, physics_step: float | None = None):
     return sc
 
 
-@lru_cache(maxsize=None)
+@cache
 def reference(name: str, mode: str):
     return reference_run(scenario(name, mode), rtol=1e-10, atol=1e-10)
 
 
-@lru_cache(maxsize=None)
+@cache
 def ours(name: str, mode: str, physics_step: float | None = None):
     return simulate(scenario(name, mode, physics_step))
 
@@ -50,7 +50,7 @@ def test_bit_speed_within_1e3_of_reference(name, mode):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_halving_the_step_changes_results_by_less(name):
     mode = "continuous"
-    t_ref, x_ref = reference(name, mode)
+    _, x_ref = reference(name, mode)
     full = ours(name, mode)
     half = ours(name, mode, full.meta["physics_step"] / 2)
     change = np.max(np.abs(full.bit_speed - half.bit_speed))

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -15,7 +15,7 @@ from drillstring_sim.simulate import simulate
 from drillstring_sim.steady_state import pd_steady_state
 
 
-@lru_cache(maxsize=None)
+@cache
 def run(name: str):
     return simulate(preset(name))
 
@@ -44,7 +44,7 @@ def test_fig3_pd_suppresses_stick_slip():
 
 def test_fig5_wob_steps_slow_the_bit():
     r = run("fig5_wob_steps")
-    at = {t: r.bit_speed[int(round(t / 0.01))] for t in (199.0, 349.0, 500.0)}
+    at = {t: r.bit_speed[round(t / 0.01)] for t in (199.0, 349.0, 500.0)}
     model = preset("fig5_wob_steps").plant.model()
     pd = preset("fig5_wob_steps").controller
     for t, wob in ((199.0, 30e3), (349.0, 20e3)):

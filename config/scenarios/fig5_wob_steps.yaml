@@ -4,7 +4,8 @@ name: fig5_wob_steps
 description: "Fig. 5/6: as fig3, WOB 30 -> 20 -> 10 kN at 200 s and 350 s"
 params_file: ../paper.yaml          # relative to this file
 duration: 500.0                     # s
-physics_step: 0.01                 # s, largest integration step
+physics_step: 0.01                 # s, largest integration step (expo: base step)
+integrator: expo                    # exact linear part + collocated friction, multi-step
 control_mode: continuous            # law evaluated inside the integration (as the paper); or sampled
 control_period: 0.01                # s, sampled mode only
 controller:                         # overrides of drillstring_controller parameters

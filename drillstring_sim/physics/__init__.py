@@ -5,15 +5,23 @@ Nothing in this package does I/O, reads a clock or knows about ROS.
 
 from drillstring_sim.physics.friction import FRICTION_LAWS, FrictionParams, get_friction_law
 from drillstring_sim.physics.model import DrillStringModel, rhs
-from drillstring_sim.physics.params import PAPER_DISK_NAMES, ChainParams, paper_chain, paper_friction
+from drillstring_sim.physics.params import (
+    PAPER_DISK_NAMES,
+    ChainParams,
+    paper_chain,
+    paper_friction,
+)
+from drillstring_sim.physics.torque import AffineTorque, held
 
 __all__ = [
     "FRICTION_LAWS",
     "PAPER_DISK_NAMES",
+    "AffineTorque",
     "ChainParams",
     "DrillStringModel",
     "FrictionParams",
     "get_friction_law",
+    "held",
     "paper_chain",
     "paper_friction",
     "rhs",

@@ -13,6 +13,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from drillstring_sim.errors import ParameterError, UnknownNameError
 from drillstring_sim.physics._checks import non_negative, positive
 
@@ -83,3 +85,14 @@ def get_friction_law(name: str) -> SlipCoefficient:
     except (KeyError, TypeError):
         valid = ", ".join(sorted(FRICTION_LAWS))
         raise UnknownNameError(f"friction law {name!r} is unknown; valid: {valid}") from None
+
+
+def slip_coefficients(name: str, speed: np.ndarray, p: FrictionParams) -> np.ndarray:
+    """The law ``name`` on an array of speeds ``|ω|`` (rad/s), elementwise."""
+    speed = np.asarray(speed, dtype=float)
+    if name == "karnopp_stribeck":
+        return p.mu_dynamic + (p.mu_static - p.mu_dynamic) * np.exp(-p.stribeck_decay * speed)
+    if name == "karnopp_coulomb":
+        return np.full(speed.shape, p.mu_dynamic)
+    law = get_friction_law(name)
+    return np.array([law(float(v), p) for v in speed.ravel()]).reshape(speed.shape)

@@ -17,11 +17,14 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from drillstring_sim.physics.friction import (
     DEFAULT_FRICTION_LAW,
     FrictionParams,
     SlipCoefficient,
     get_friction_law,
+    slip_coefficients,
 )
 from drillstring_sim.physics.params import ChainParams
 
@@ -92,6 +95,31 @@ def bit_torque(x: State, wob: float, mode: int, model: DrillStringModel) -> floa
     if mode == STICK:
         return reaction_torque(x, model)
     return mode * model.slip_torque(x[-1], wob)
+
+
+def bit_torques(x: np.ndarray, wob, mode: np.ndarray, model: DrillStringModel) -> np.ndarray:
+    """:func:`bit_torque` on many samples at once, N·m.
+
+    Parameters
+    ----------
+    x : (k, 2N) array
+        States.
+    wob : float or (k,) array, N
+    mode : (k,) int array
+    model : DrillStringModel
+    """
+    x = np.asarray(x, dtype=float)
+    mode = np.asarray(mode)
+    n = model.n
+    c = model.chain
+    row = np.zeros(2 * n)
+    row[n - 2], row[n - 1] = c.stiffness[-1], -c.stiffness[-1]
+    row[2 * n - 2], row[2 * n - 1] = c.damping[-1], -c.damping[-1]
+    stuck = x @ row  # T_r: what the rock holds
+    mu = slip_coefficients(model.friction_law, np.abs(x[:, -1]), model.friction)
+    mu *= np.asarray(wob, dtype=float) * c.bit_radius
+    mu *= mode
+    return np.where(mode == STICK, stuck, mu)
 
 
 def classify_mode(x: State, wob: float, model: DrillStringModel) -> int:

@@ -9,6 +9,7 @@ matches the fixed-step stepper's accuracy.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 
@@ -186,7 +187,7 @@ def reference_run(
     if sc.control_mode == "continuous":
         brk = sorted({s_to_ns(t) for t in ctrl.breakpoints() if 0 <= t <= sc.duration}
                      | {t for t in wob_steps if t <= end} | {0, end})
-        for a, b in zip(brk[:-1], brk[1:]):
+        for a, b in itertools.pairwise(brk):
             ta, tb = ns_to_s(a), ns_to_s(b)
             f = ctrl.on_interval(ta)
             sel = (grid_ns > a) & (grid_ns <= b)
@@ -199,7 +200,7 @@ def reference_run(
                  | {t for t in wob_steps if t <= end})
     u = sc.plant.initial_torque
     k = 1
-    for a, b in zip(brk[:-1], brk[1:]):
+    for a, b in itertools.pairwise(brk):
         ta = ns_to_s(a)
         if a % ctl == 0:
             u = ctrl.update(ta, sc.control_period, Measurement.from_state(ref.x))

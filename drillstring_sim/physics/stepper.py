@@ -1,4 +1,4 @@
-"""Hybrid fixed-step integrator: Runge-Kutta steps with stick/slip transitions as events.
+"""Hybrid integrator: the chain stepped with stick/slip transitions as located events.
 
 Shaped like scipy's ``OdeSolver``: construct with argument checks, then call
 :meth:`HybridStepper.advance`; the stepper carries ``t``, ``x``, ``mode``, a
@@ -17,15 +17,29 @@ never lands inside the Karnopp band |ω_b| < ζ.
 Event times are found by bracketing (Illinois) on the length of a sub-step
 from the start of the step, so an event costs a few extra sub-steps and the
 rest of the step is integrated in the new mode.
+
+Methods (:data:`METHODS`): the explicit Runge-Kutta formulas ``rk4``, ``heun``, ``euler``
+take fixed steps of at most ``max_step``. ``expo`` (``drillstring_sim.physics._expo``)
+integrates the chain's linear dynamics exactly and collocates the one scalar friction
+term, over steps of many base steps ``max_step`` chosen by an error estimate; events are
+detected on the same base grid as the fixed-step methods and the base step that holds one
+is taken by ``rk4`` with the location above. ``expo`` needs the torque input's affine form
+(:class:`~drillstring_sim.physics.torque.AffineTorque`); any other input, or a friction law
+it cannot split, is integrated by ``rk4`` steps instead (``n_fallback`` counts them).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
 
 from drillstring_sim.errors import IntegrationError, ParameterError, UnknownNameError
-from drillstring_sim.physics._rk import METHODS
+from drillstring_sim.physics import _expo, _expo_run
+from drillstring_sim.physics._rk import METHODS as RK_METHODS
+from drillstring_sim.physics._rk import rk4
 from drillstring_sim.physics.model import (
     SLIP_NEG,
     SLIP_POS,
@@ -35,12 +49,26 @@ from drillstring_sim.physics.model import (
     reaction_torque,
     rhs,
 )
+from drillstring_sim.physics.torque import AffineTorque, TorqueInput, held
 
-#: Torque input ``u(t, x)`` in N·m: a constant for a held command, the control law for
-#: continuous control.
-TorqueInput = Callable[[float, Sequence[float]], float]
+__all__ = [
+    "DEFAULT_METHOD",
+    "METHODS",
+    "RK_METHODS",
+    "AffineTorque",
+    "GridSamples",
+    "HybridStepper",
+    "TorqueInput",
+    "held",
+]
 
+#: name -> (base step function, order of accuracy of a base step). ``expo`` takes its
+#: event steps (and fallback steps) with ``rk4``; between events it is exact in the
+#: linear part and error-controlled in the friction term.
+METHODS = {**RK_METHODS, "expo": (rk4, 4)}
 DEFAULT_METHOD = "rk4"
+#: Local error target of ``expo`` per step (rad/s of bit speed), default.
+DEFAULT_EXPO_TOL = 1e-10
 _MAX_EVENTS_PER_STEP = 64
 _MAX_LOCATE_ITER = 60
 
@@ -58,19 +86,27 @@ class HybridStepper:
     wob : float, N
         Initial weight on bit (used to classify the initial mode).
     max_step : float, s
-        Largest physics step (> 0). ``advance`` splits longer intervals evenly.
+        Largest physics step (> 0), the base step: ``advance`` splits longer intervals
+        evenly into base steps. Events are detected at base-step ends; ``expo`` steps
+        span many base steps where its error estimate allows.
     method : str
         Name in :data:`METHODS` (``rk4`` default).
     event_tol : float, s
         Tolerance on event times.
     mode : int, optional
         Initial mode; classified from ``x0`` when omitted.
+    expo_tol : float, rad/s
+        ``expo`` only: local error target per step (step length × largest defect of the
+        collocated friction term on the base grid).
 
     Attributes
     ----------
     t, x, mode : current time (s), state, mode
     status : "running" or "failed"
-    n_steps, n_rhs, n_events, n_sticks, n_slips : counters
+    n_steps, n_rhs, n_events, n_sticks, n_slips : counters (``n_steps`` counts steps
+        taken: base steps for Runge-Kutta, multi-base-step steps for ``expo``)
+    n_rejected, n_fallback : ``expo`` only: rejected steps; base steps taken by ``rk4``
+        (the steps that hold an event, and all steps of a non-affine input)
     """
 
     def __init__(
@@ -84,6 +120,7 @@ class HybridStepper:
         method: str = DEFAULT_METHOD,
         event_tol: float = 1e-10,
         mode: int | None = None,
+        expo_tol: float = DEFAULT_EXPO_TOL,
     ) -> None:
         if method not in METHODS:
             valid = ", ".join(sorted(METHODS))
@@ -92,6 +129,8 @@ class HybridStepper:
             raise ParameterError(f"max_step = {max_step!r}: must be a finite number > 0 (s)")
         if not (math.isfinite(event_tol) and event_tol > 0):
             raise ParameterError(f"event_tol = {event_tol!r}: must be a finite number > 0 (s)")
+        if not (math.isfinite(expo_tol) and expo_tol > 0):
+            raise ParameterError(f"expo_tol = {expo_tol!r}: must be a finite number > 0 (rad/s)")
         if len(x0) != 2 * model.n:
             raise ParameterError(
                 f"x0 has {len(x0)} values: a {model.n}-disk chain has {2 * model.n} states"
@@ -104,6 +143,12 @@ class HybridStepper:
         self._step, self.order = METHODS[method]
         self.max_step = float(max_step)
         self.event_tol = float(event_tol)
+        self.expo_tol = float(expo_tol)
+        self._j_next = float(2 * _expo.J_MIN)
+        self._ops: dict[tuple, _expo.Ops] = {}
+        self._ctx: dict[tuple, tuple] = {}
+        self._tr_row = _expo.reaction_row(model)
+        self._expo_law = _expo.slip_friction(model, SLIP_POS, 1.0) is not None
         self.t = float(t0)
         if mode is None:
             mode = classify_mode(x, wob, model)
@@ -115,6 +160,7 @@ class HybridStepper:
         self.mode = mode
         self.status = "running"
         self.n_steps = self.n_rhs = self.n_events = self.n_sticks = self.n_slips = 0
+        self.n_rejected = self.n_fallback = 0
 
     # ------------------------------------------------------------------ events
     def _event_value(self, x: Sequence[float], mode: int, ts: float) -> float:
@@ -123,31 +169,35 @@ class HybridStepper:
             return abs(reaction_torque(x, self.model)) - ts
         return -mode * x[-1]
 
-    def _transition(self, x: list[float], wob: float, mode: int, x_ahead: Sequence[float]) -> int:
+    def _transition(self, x: list[float], wob: float, mode: int, x_ahead: Sequence[float],
+                    back: bool = False) -> int:
         """Mode after an event in ``mode`` at state ``x`` (the bit speed is zero there).
 
         A stuck bit whose event fired has ``|T_r| >= T_s``: it breaks away in the direction
         of ``T_r``. A sliding bit that stopped sticks if the rock can hold it
         (``|T_r| <= T_s``), else reverses. Where ``T_r`` is exactly zero (zero WOB), the
-        direction is taken from ``x_ahead``, a state just past the event.
+        direction is taken from ``x_ahead``, a state just past the event. ``back``: a slide
+        that started from rest turned straight back (its ``T_r`` too small to set the
+        direction the bit actually moves): it slides the other way.
         """
         x[-1] = 0.0
         model = self.model
         tr = reaction_torque(x, model)
         if mode != STICK and abs(tr) <= model.static_torque(wob):
             return STICK
+        if back:
+            return -mode
         if tr == 0.0:
             tr = reaction_torque(x_ahead, model)
         return SLIP_POS if tr >= 0.0 else SLIP_NEG
 
     def check_inputs(self, wob: float) -> None:
         """Re-classify a stuck bit after an input change (a WOB step can free it)."""
-        if self.mode == STICK:
-            if abs(reaction_torque(self.x, self.model)) > self.model.static_torque(wob):
-                new = self._transition(self.x, wob, STICK, self.x)
-                self.mode = new
-                self.n_events += 1
-                self.n_slips += 1
+        stuck = self.mode == STICK
+        if stuck and abs(reaction_torque(self.x, self.model)) > self.model.static_torque(wob):
+            self.mode = self._transition(self.x, wob, STICK, self.x)
+            self.n_events += 1
+            self.n_slips += 1
 
     # ------------------------------------------------------------------ stepping
     def _substep(self, u: TorqueInput, wob: float, mode: int, t: float, x, h: float):
@@ -172,9 +222,9 @@ class HybridStepper:
                     x1[-1] = 0.0
                 self.t, self.x, self.mode = t + remaining, x1, mode
                 return
-            s, xe = self._locate(u, wob, mode, t, x, remaining, ts)
+            s, xe, back = self._locate(u, wob, mode, t, x, remaining, ts)
             self.n_events += 1
-            new = self._transition(xe, wob, mode, x1)
+            new = self._transition(xe, wob, mode, x1, back)
             if new == STICK:
                 self.n_sticks += 1
             elif mode == STICK:
@@ -190,16 +240,31 @@ class HybridStepper:
             "reduce max_step"
         )
 
-    def _locate(self, u, wob, mode, t, x, h, ts) -> tuple[float, list[float]]:
-        """Smallest sub-step s in (0, h] at which the event has happened, and the state there."""
+    def _locate(self, u, wob, mode, t, x, h, ts) -> tuple[float, list[float], bool]:
+        """Smallest sub-step s in (0, h] at which the event has happened, the state there, and
+        whether a slide that started from rest turned straight back (s = 0)."""
         a, ga = 0.0, self._event_value(x, mode, ts)
         b = h
         xb = self._substep(u, wob, mode, t, x, b)
         gb = self._event_value(xb, mode, ts)
+        if ga == 0.0 and mode != STICK:
+            # A slide that starts from rest (just switched, ω_b = 0 exactly): its stop is the
+            # next zero of ω_b after it has moved in its direction, not the start. Find a
+            # time at which it is moving (halving towards the start); without one, the
+            # slide turned straight back and the event is now.
+            s = 0.5 * h
+            while s > self.event_tol:
+                xs = self._substep(u, wob, mode, t, x, s)
+                gs = self._event_value(xs, mode, ts)
+                if gs < 0.0:
+                    a, ga = s, gs
+                    break
+                b, gb, xb = s, gs, xs
+                s *= 0.5
         if ga >= 0.0:
             # Already at the event at the start of the sub-step (e.g. a break-away that
             # turns straight back): the transition happens now.
-            return 0.0, list(x)
+            return 0.0, list(x), mode != STICK and ga == 0.0
         side = 0
         for _ in range(_MAX_LOCATE_ITER):
             if b - a <= self.event_tol:
@@ -220,7 +285,7 @@ class HybridStepper:
                 if side == 1:
                     gb *= 0.5
                 side = 1
-        return b, xb
+        return b, xb, False
 
     def advance(self, t_end: float, u: TorqueInput, wob: float) -> None:
         """Integrate from ``self.t`` to ``t_end`` with the inputs held as given.
@@ -230,36 +295,128 @@ class HybridStepper:
         t_end : float, s
             Target time, ``>= self.t``; ``t_end == self.t`` does nothing.
         u : callable ``u(t, x) -> N·m``
-            Table torque. Called at every Runge-Kutta stage.
+            Table torque: called at every Runge-Kutta stage; an :class:`AffineTorque`
+            lets ``expo`` use its affine form.
         wob : float, N
             Weight on bit over the interval.
         """
+        self._run(t_end, u, wob, 0, None)
+
+    def advance_grid(self, t_end: float, u: TorqueInput, wob: float, n: int,
+                     out: GridSamples | None = None) -> GridSamples:
+        """Like :meth:`advance`, returning the states at ``n`` equally spaced times.
+
+        The times are ``t0 + k (t_end − t0) / n`` for ``k = 1 .. n`` (``t0 = self.t``), the
+        last one ``t_end``; each output spacing is split evenly into base steps of at most
+        ``max_step``. ``expo`` produces all of them from one matrix product per step.
+
+        ``out``, if given, receives the samples (arrays of shapes (n, 2N) and (n,), e.g. views
+        into a caller's result arrays) and is returned.
+
+        Returns
+        -------
+        GridSamples
+            ``x`` (n, 2N) states and ``mode`` (n,) int8 modes at those times.
+        """
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ParameterError(f"n = {n!r}: the number of output times must be an int >= 1")
+        if out is None:
+            out = GridSamples(np.empty((n, len(self.x))), np.empty(n, dtype=np.int8))
+        elif out.x.shape != (n, len(self.x)) or out.mode.shape != (n,):
+            raise ParameterError(
+                f"out holds {out.x.shape} states and {out.mode.shape} modes: need "
+                f"({n}, {len(self.x)}) and ({n},)"
+            )
+        return self._run(t_end, u, wob, n, out)
+
+    # ------------------------------------------------------------------ drivers
+    def _run(self, t_end: float, u: TorqueInput, wob: float, n_out: int,
+             out: GridSamples | None) -> GridSamples | None:
         span = t_end - self.t
         if span < 0.0:
             raise ParameterError(
                 f"t_end = {t_end!r} s is before the stepper's time {self.t!r} s: time only advances"
             )
-        if span == 0.0:
-            return
-        n = max(1, math.ceil(span / self.max_step - 1e-9))
-        h = span / n
-        t0 = self.t
-        try:
-            for i in range(n):
-                self._one_step(h, u, wob)
-                self.t = t0 + (i + 1) * h if i + 1 < n else t_end
+        if n_out:
+            if span == 0.0:
+                out.x[:] = self.x
+                out.mode[:] = self.mode
+                return out
+            q = max(1, math.ceil(span / n_out / self.max_step - 1e-9))
+            nb = n_out * q
+        else:
+            if span == 0.0:
+                return None
+            nb = max(1, math.ceil(span / self.max_step - 1e-9))
+            q = nb
+        grid = Span(nb, span / nb, self.t, t_end, out, q)
+        if self.method == "expo" and self._expo_ready(u, wob):
+            _expo_run.run(self, grid, u, wob)
+        else:
+            for i in range(1, nb + 1):
+                self._one_step(grid.h, u, wob)
+                self.t = grid.time(i)
                 self.n_steps += 1
-        except IntegrationError:
-            raise
-        if not all(math.isfinite(v) for v in self.x):
+                grid.record(i, self.x, self.mode)
+            if self.method == "expo":
+                self.n_fallback += nb
+        if not math.isfinite(sum(self.x)):  # finite iff every state is (no overflow here)
             self.status = "failed"
             raise IntegrationError(f"state became non-finite at t = {self.t:.9g} s: {self.x!r}")
+        return out
+
+    def _expo_ready(self, u: TorqueInput, wob: float) -> bool:
+        """True if ``expo`` can take this interval (affine input, a law it can split)."""
+        if not isinstance(u, AffineTorque):
+            return False
+        if u.gain and len(u.gain) != len(self.x):
+            raise ParameterError(
+                f"AffineTorque gain has {len(u.gain)} values: the state has {len(self.x)}"
+            )
+        return self._expo_law
+
+    def _rk_steps(self, count: int, i: int, span: Span, u: TorqueInput, wob: float) -> int:
+        """``count`` base steps by ``rk4`` after base step ``i`` (``expo``'s event steps)."""
+        for _ in range(count):
+            self._one_step(span.h, u, wob)
+            i += 1
+            self.t = span.time(i)
+            self.n_steps += 1
+            self.n_fallback += 1
+            span.record(i, self.x, self.mode)
+        return i
 
 
-def held(torque: float) -> TorqueInput:
-    """A torque input that holds one value (a sampled command), N·m."""
+class Span(NamedTuple):
+    """One ``advance`` call's base grid: ``nb`` base steps of ``h`` s from ``t0`` to ``t_end``,
+    an output (into ``out``) after every ``q``-th."""
 
-    def u(t: float, x: Sequence[float]) -> float:
-        return torque
+    nb: int
+    h: float
+    t0: float
+    t_end: float
+    out: GridSamples | None
+    q: int
 
-    return u
+    def time(self, i: int) -> float:
+        """Time after base step ``i`` (the end exactly ``t_end``), s."""
+        return self.t0 + i * self.h if i < self.nb else self.t_end
+
+    def record(self, i: int, x, mode: int) -> None:
+        """Store the state after base step ``i`` if that is an output time."""
+        if self.out is not None and i % self.q == 0:
+            self.out.x[i // self.q - 1] = x
+            self.out.mode[i // self.q - 1] = mode
+
+
+class GridSamples(NamedTuple):
+    """States on an output grid (see :meth:`HybridStepper.advance_grid`).
+
+    Attributes
+    ----------
+    x : (n, 2N) float array, rad and rad/s
+    mode : (n,) int8 array, STICK / SLIP_POS / SLIP_NEG
+    """
+
+    x: np.ndarray
+    mode: np.ndarray

@@ -100,6 +100,6 @@ def test_console_entry_runs_as_module(tmp_path):
     r = subprocess.run(
         [sys.executable, "-m", "drillstring_sim.cli.sim", "fig2_open_loop", "--duration", "5",
          "-q"],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=120, check=False,
     )
     assert r.returncode == 0, r.stderr

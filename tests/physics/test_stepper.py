@@ -11,7 +11,7 @@ import scipy.linalg
 from drillstring_sim.errors import ParameterError, UnknownNameError
 from drillstring_sim.physics import DrillStringModel, paper_chain, paper_friction
 from drillstring_sim.physics.model import SLIP_POS, STICK, reaction_torque
-from drillstring_sim.physics.stepper import METHODS, HybridStepper, held
+from drillstring_sim.physics.stepper import RK_METHODS, HybridStepper, held
 from tests.physics.test_model import linear_matrix
 
 X0 = [0.3, 0.1, -0.2, 0.0, 0.0, 0.5, 0.0, 2.0]
@@ -49,13 +49,15 @@ def test_time_semantics(paper_model):
         s.advance(0.05, held(0.0), 0.0)
 
 
-@pytest.mark.parametrize("method", sorted(METHODS))
+@pytest.mark.parametrize("method", sorted(RK_METHODS))
 def test_convergence_order(paper_model, method):
-    """Halving the step divides the error by about 2^order (frictionless chain vs expm)."""
+    """Halving the step divides the error by about 2^order (frictionless chain vs expm).
+
+    (``expo`` is exact here at any step: see tests/physics/test_expo.py.)"""
     A = linear_matrix(paper_model)
     exact = scipy.linalg.expm(A * 2.0) @ np.array(X0)
     errs = []
-    order = METHODS[method][1]
+    order = RK_METHODS[method][1]
     base = {"euler": 2e-3, "heun": 1e-2, "rk4": 5e-2}[method]
     for h in (base, base / 2):
         s = HybridStepper(paper_model, X0, wob=0.0, max_step=h, method=method)
