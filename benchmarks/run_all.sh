@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Run every benchmark, side by side comparisons inside each, and keep the figures as JSON.
+# By hand, not in CI: `bash benchmarks/run_all.sh [--quick]`. Results: benchmarks/results/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=benchmarks/results
+mkdir -p "$out"
+secs=60
+[ "${1:-}" = "--quick" ] && secs=20
+
+echo "== offline: drillstring-sim core vs solve_ivp DOP853 at matched accuracy"
+python benchmarks/bench_offline.py --json "$out/offline.json"
+echo "== real time: plant 1 kHz / controller 100 Hz vs raw DDS ping-pong (${secs} s)"
+python benchmarks/bench_realtime.py --seconds "$secs" --json > "$out/realtime.json"
+echo "== recorder: joint_states + Float64 topics at 1 kHz (${secs} s)"
+python benchmarks/bench_recorder.py --seconds "$secs" --json > "$out/recorder.json"
+if [ -f benchmarks/bench_map.py ]; then
+  echo "== stick-slip map: batched vs loop of single runs"
+  python benchmarks/bench_map.py --json > "$out/map.json"
+fi
+echo "figures in $out/"
