@@ -50,7 +50,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from drillstring_sim.errors import BagError, DrillStringError, ParameterError, UnknownNameError
+from drillstring_sim.cli._common import run_main
+from drillstring_sim.errors import BagError, ParameterError, UnknownNameError
 from drillstring_sim.ros.qos import QosProfile
 from drillstring_sim.timebase import stamp_to_ns
 from drillstring_sim.topics import ALL_TOPICS, CLOCK_TOPIC, DEFAULT_NAMESPACE, TopicSpec
@@ -467,15 +468,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``drillstring-record``: 0 ok, 1 stopped by a write error, 2 bad input."""
-    args = build_parser().parse_args(argv)
-    try:
-        return run(args)
-    except KeyboardInterrupt:
-        _err("interrupted")
-        return 130
-    except (DrillStringError, ValueError, OSError) as exc:
-        _err(f"error: {exc}")
-        return EXIT_USAGE
+    return run_main(PROG, run, build_parser(), argv)
 
 
 if __name__ == "__main__":

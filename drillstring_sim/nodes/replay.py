@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from drillstring_sim.cli._common import run_main
 from drillstring_sim.errors import DrillStringError, ParameterError, UnknownNameError
 from drillstring_sim.ros.qos import QosProfile
 from drillstring_sim.timebase import NS_PER_S, s_to_ns
@@ -358,17 +359,9 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``drillstring-replay``: 0 ok (also when interrupted), 2 bad input."""
-    args = build_parser().parse_args(argv)
     warnings.showwarning = _show_warning  # a recovered (truncated) bag: one line, once
     warnings.simplefilter("once")
-    try:
-        return run(args)
-    except KeyboardInterrupt:
-        _err("interrupted")
-        return 130
-    except (DrillStringError, ValueError, OSError) as exc:
-        _err(f"error: {exc}")
-        return EXIT_USAGE
+    return run_main(PROG, run, build_parser(), argv)
 
 
 if __name__ == "__main__":

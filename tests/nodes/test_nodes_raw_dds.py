@@ -13,7 +13,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
 
 import pytest
 from cyclonedds._clayer import ddspy_take, ddspy_write
@@ -22,101 +21,31 @@ from cyclonedds.builtin import (
     BuiltinTopicDcpsPublication,
     BuiltinTopicDcpsSubscription,
 )
-from cyclonedds.core import InstanceState, Policy, Qos, SampleState, ViewState
+from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import Domain, DomainParticipant
-from cyclonedds.idl import IdlStruct, types
-from cyclonedds.idl.annotations import final
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
+from dds_peer import (
+    ANY,
+    FLOAT64_HASH,
+    INFINITE,
+    JOINT_STATE_HASH,
+    NS,
+    RAW_LOOPBACK,
+    RawClock,
+    RawDiagnostics,
+    RawFloat64,
+    RawHeader,
+    RawJointState,
+    RawTime,
+    raw_qos,
+)
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(90)]
 
-INFINITE = duration(infinite=True)
-ANY = SampleState.Any | ViewState.Any | InstanceState.Any
-RAW_LOOPBACK = """<CycloneDDS xmlns="https://cdds.io/config"><Domain Id="any">
-<General><Interfaces><NetworkInterface name="lo"/></Interfaces></General>
-<Discovery><ParticipantIndex>auto</ParticipantIndex>
-<MaxAutoParticipantIndex>32</MaxAutoParticipantIndex>
-<Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>"""
-# REP-2011 hashes as a Jazzy install publishes them (interop design doc)
-FLOAT64_HASH = "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"
-JOINT_STATE_HASH = "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
-NS = 1_000_000_000
-
-
-@final
-@dataclass
-class RTime(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: types.int32 = 0
-    nanosec: types.uint32 = 0
-
-
-@final
-@dataclass
-class RHeader(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: RTime = field(default_factory=RTime)
-    frame_id: str = ""
-
-
-@final
-@dataclass
-class RFloat64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
-    data: types.float64 = 0.0
-
-
-@final
-@dataclass
-class RJointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    header: RHeader = field(default_factory=RHeader)
-    name: types.sequence[str] = field(default_factory=list)
-    position: types.sequence[types.float64] = field(default_factory=list)
-    velocity: types.sequence[types.float64] = field(default_factory=list)
-    effort: types.sequence[types.float64] = field(default_factory=list)
-
-
-@final
-@dataclass
-class RClock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
-    clock: RTime = field(default_factory=RTime)
-
-
-@final
-@dataclass
-class RKeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
-    key: str = ""
-    value: str = ""
-
-
-@final
-@dataclass
-class RStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
-    level: types.byte = 0  # ROS byte: an octet (XTypes BYTE, as the project declares it)
-    name: str = ""
-    message: str = ""
-    hardware_id: str = ""
-    values: types.sequence[RKeyValue] = field(default_factory=list)
-
-
-@final
-@dataclass
-class RDiagnostics(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
-    header: RHeader = field(default_factory=RHeader)
-    status: types.sequence[RStatus] = field(default_factory=list)
-
-
-def qos(*, depth=10, keep_all=False, latched=False, best_effort=False) -> Qos:
-    return Qos(
-        Policy.History.KeepAll if keep_all else Policy.History.KeepLast(depth),
-        Policy.Reliability.BestEffort if best_effort
-        else Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
-        Policy.Durability.TransientLocal if latched else Policy.Durability.Volatile,
-        Policy.DataRepresentation(use_cdrv0_representation=True),
-    )
-
-
-def t_ns(stamp: RTime) -> int:
+def t_ns(stamp: RawTime) -> int:
     return stamp.sec * NS + stamp.nanosec
 
 
@@ -137,10 +66,10 @@ class Raw:
         return self._topics[name]
 
     def reader(self, name: str, cls, q: Qos | None = None) -> DataReader:
-        return DataReader(self.dp, self.topic(name, cls), q or qos(keep_all=True))
+        return DataReader(self.dp, self.topic(name, cls), q or raw_qos(keep_all=True))
 
     def writer(self, name: str, cls, q: Qos | None = None) -> DataWriter:
-        return DataWriter(self.dp, self.topic(name, cls), q or qos())
+        return DataWriter(self.dp, self.topic(name, cls), q or raw_qos())
 
 
 @pytest.fixture(scope="module")
@@ -153,7 +82,7 @@ def valid(samples) -> list:
             or hasattr(s, "clock")]
 
 
-def diag_values(d: RDiagnostics) -> dict[str, str]:
+def diag_values(d: RawDiagnostics) -> dict[str, str]:
     (status,) = d.status
     return {kv.key: kv.value for kv in status.values}
 
@@ -190,23 +119,23 @@ def find(reader: BuiltinDataReader, topic: str) -> list:
 
 def test_plant_topics_seen_by_an_independent_raw_endpoint(rawdds, nodes, h):
     raw = rawdds
-    js = raw.reader("rt/drillstring/joint_states", RJointState)
-    tv = raw.reader("rt/drillstring/table_velocity", RFloat64)
-    bv = raw.reader("rt/drillstring/bit_velocity", RFloat64)
-    clk = raw.reader("rt/clock", RClock, qos(depth=1, best_effort=True))
-    diag = raw.reader("rt/diagnostics", RDiagnostics)
+    js = raw.reader("rt/drillstring/joint_states", RawJointState)
+    tv = raw.reader("rt/drillstring/table_velocity", RawFloat64)
+    bv = raw.reader("rt/drillstring/bit_velocity", RawFloat64)
+    clk = raw.reader("rt/clock", RawClock, raw_qos(depth=1, reliable=False))
+    diag = raw.reader("rt/diagnostics", RawDiagnostics)
     plant = nodes(raw.domain_id, "plant", "drillstring_sim.nodes.plant", "--time-mode", "sim",
                   "--rate", "1", "--wait-subscribers", "1", "--diagnostics-period", "0.2",
                   "--ros-args", "--params-file", h.paper)
-    cmd = raw.writer("rt/drillstring/table_torque", RFloat64)
+    cmd = raw.writer("rt/drillstring/table_torque", RawFloat64)
     h.wait_for(lambda: cmd.get_publication_matched_status().current_count, 20, "plant reader")
     time.sleep(0.3)
-    cmd.write(RFloat64(1234.5))
+    cmd.write(RawFloat64(1234.5))
     c = Collector(js=js, diag=diag)
     c.until(lambda g: any(m.effort[0] == 1234.5 for m in g["js"]), 20, "the command applied")
 
     # raw bytes: classic CDR little endian, decodable by the test's own types
-    for reader, cls in ((tv, RFloat64), (bv, RFloat64), (js, RJointState), (clk, RClock)):
+    for reader, cls in ((tv, RawFloat64), (bv, RawFloat64), (js, RawJointState), (clk, RawClock)):
         data = h.wait_for(lambda r=reader: [d for d, i in ddspy_take(r._ref, ANY, 100)
                                             if i.valid_data], 5, "raw samples")
         assert all(d[:4] == b"\x00\x01\x00\x00" for d in data)
@@ -270,8 +199,8 @@ def slip_torque(speed: float, wob: float) -> float:
 
 def test_wob_step_on_the_topic_changes_bit_friction_from_the_next_step(rawdds, nodes, h):
     raw = rawdds
-    js = raw.reader("rt/drillstring/joint_states", RJointState)
-    ack = raw.writer("rt/drillstring/lockstep/ack", RHeader)
+    js = raw.reader("rt/drillstring/joint_states", RawJointState)
+    ack = raw.writer("rt/drillstring/lockstep/ack", RawHeader)
     ros = ["--ros-args", "--params-file", h.paper, "-p", "physics_step:=0.01"]
     nodes(raw.domain_id, "controller", "drillstring_control.nodes.controller",
           "--ros-args", "--params-file", h.paper, "-p", "t_on:=0.0")
@@ -280,7 +209,7 @@ def test_wob_step_on_the_topic_changes_bit_friction_from_the_next_step(rawdds, n
                   "--lockstep-timeout", "30", "--duration", "7.2", *ros)
     h.wait_for(lambda: ack.get_publication_matched_status().current_count, 20, "ack reader")
     k_step = 700  # t = 7.00 s: the bit is slipping steadily (PD on from 0)
-    samples: dict[int, RJointState] = {}
+    samples: dict[int, RawJointState] = {}
     deadline = time.monotonic() + 60
     while len(samples) < 721 and time.monotonic() < deadline:
         for m in valid(js.take(N=100)):
@@ -293,7 +222,7 @@ def test_wob_step_on_the_topic_changes_bit_friction_from_the_next_step(rawdds, n
                     check=False)
                 assert cp.returncode == 0, cp.stderr
                 assert "delivered" in cp.stdout
-            ack.write(RHeader(stamp=m.header.stamp, frame_id="test_peer"))
+            ack.write(RawHeader(stamp=m.header.stamp, frame_id="test_peer"))
         time.sleep(0.0005)
     assert sorted(samples) == list(range(721)), plant.output()
     for k in range(k_step - 20, 721):
@@ -310,8 +239,8 @@ def test_wob_step_on_the_topic_changes_bit_friction_from_the_next_step(rawdds, n
 
 def test_controller_kill_trips_the_watchdog_and_restart_recovers(rawdds, nodes, h):
     raw = rawdds
-    c = Collector(js=raw.reader("rt/drillstring/joint_states", RJointState),
-                  diag=raw.reader("rt/diagnostics", RDiagnostics))
+    c = Collector(js=raw.reader("rt/drillstring/joint_states", RawJointState),
+                  diag=raw.reader("rt/diagnostics", RawDiagnostics))
     ros = ["--ros-args", "--params-file", h.paper, "-p", "t_on:=.inf"]  # constant u0 = 3450
     ctl = nodes(raw.domain_id, "controller", "drillstring_control.nodes.controller", *ros)
     plant = nodes(raw.domain_id, "plant", "drillstring_sim.nodes.plant", "--time-mode", "wall",
@@ -345,23 +274,23 @@ def test_controller_kill_trips_the_watchdog_and_restart_recovers(rawdds, nodes, 
 
 def test_bad_messages_are_counted_and_ignored(rawdds, nodes, h):
     raw = rawdds
-    c = Collector(js=raw.reader("rt/drillstring/joint_states", RJointState),
-                  diag=raw.reader("rt/diagnostics", RDiagnostics))
+    c = Collector(js=raw.reader("rt/drillstring/joint_states", RawJointState),
+                  diag=raw.reader("rt/diagnostics", RawDiagnostics))
     plant = nodes(raw.domain_id, "plant", "drillstring_sim.nodes.plant", "--time-mode", "wall",
                   "--wait-subscribers", "1", "--diagnostics-period", "0.1",
                   "--ros-args", "--params-file", h.paper, "-p", "watchdog_timeout:=100.0")
-    tq = raw.writer("rt/drillstring/table_torque", RFloat64)
-    wob = raw.writer("rt/drillstring/wob", RFloat64, qos(depth=1, latched=True))
+    tq = raw.writer("rt/drillstring/table_torque", RawFloat64)
+    wob = raw.writer("rt/drillstring/wob", RawFloat64, raw_qos(depth=1, transient_local=True))
     for w in (tq, wob):
         h.wait_for(lambda w=w: w.get_publication_matched_status().current_count, 20, "match")
     time.sleep(0.3)
-    tq.write(RFloat64(1234.0))
-    wob.write(RFloat64(25e3))
+    tq.write(RawFloat64(1234.0))
+    wob.write(RawFloat64(25e3))
     c.until(lambda g: g["js"] and g["js"][-1].effort[0] == 1234.0, 5, "valid command applied")
     for bad in (math.nan, math.inf, 2e6):
-        tq.write(RFloat64(bad))
+        tq.write(RawFloat64(bad))
     for bad in (-5.0, math.nan):  # depth 1: one at a time, or the second replaces the first
-        wob.write(RFloat64(bad))
+        wob.write(RawFloat64(bad))
         wob.wait_for_acks(duration(seconds=2))
     assert ddspy_write(tq._ref, bytes.fromhex("00070000") + bytes(8)) == 0  # XCDR2: undecodable
     tq.wait_for_acks(duration(seconds=2))

@@ -6,64 +6,20 @@ cyclonedds resolves the IdlStruct annotations at runtime.)
 
 import threading
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
-from cyclonedds.core import Listener, Policy, Qos
-from cyclonedds.idl import IdlStruct, types
-from cyclonedds.idl.annotations import final
+from cyclonedds.core import Listener, Qos
 from cyclonedds.internal import InvalidSample
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
-from cyclonedds.util import duration
+from dds_peer import RawClock, RawFloat64, RawHeader, RawJointState, RawTime, raw_qos
 from rec_helpers import RAW_DOMAIN, RAW_PARTICIPANT
 
-
-@final
-@dataclass
-class RawTime(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: types.int32 = 0
-    nanosec: types.uint32 = 0
-
-
-@final
-@dataclass
-class RawHeader(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: RawTime = field(default_factory=RawTime)
-    frame_id: str = ""
-
-
-@final
-@dataclass
-class RawFloat64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
-    data: types.float64 = 0.0
-
-
-@final
-@dataclass
-class RawJointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    header: RawHeader = field(default_factory=RawHeader)
-    name: types.sequence[str] = field(default_factory=list)
-    position: types.sequence[types.float64] = field(default_factory=list)
-    velocity: types.sequence[types.float64] = field(default_factory=list)
-    effort: types.sequence[types.float64] = field(default_factory=list)
-
-
-@final
-@dataclass
-class RawClock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
-    clock: RawTime = field(default_factory=RawTime)
-
-
-def raw_qos(*, reliable=True, transient_local=False) -> Qos:
-    return Qos(
-        Policy.History.KeepAll,
-        Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100))
-        if reliable else Policy.Reliability.BestEffort,
-        Policy.Durability.TransientLocal if transient_local else Policy.Durability.Volatile,
-        Policy.DataRepresentation(use_cdrv0_representation=True),
-    )
+__all__ = [
+    "RawClock", "RawFloat64", "RawHeader", "RawJointState", "RawParticipant", "RawTime",
+    "Receiver", "raw_qos", "wait_count",
+]
 
 
 class Receiver:
@@ -77,6 +33,8 @@ class Receiver:
 
     def _on_data(self, reader) -> None:
         now = time.monotonic()
+        if reader is None:  # a callback racing the reader's deletion at the end of a test
+            return
         samples = reader.take(N=10_000)
         with self.lock:
             self.got.extend((now, s) for s in samples if not isinstance(s, InvalidSample))

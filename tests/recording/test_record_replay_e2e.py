@@ -128,7 +128,7 @@ def test_replayed_joint_states_into_a_fresh_controller_reproduce_the_commands(
     params = write_params_file(tmp_path / "params.yaml", plant_params(sc.plant),
                                controller_params(sc.controller))
     ns = "/ctrltest"  # its own namespace: nothing else on the domain talks to it
-    torque = Receiver(raw, f"rt{ns}/table_torque", RawFloat64, raw_qos())
+    torque = Receiver(raw, f"rt{ns}/table_torque", RawFloat64, raw_qos(keep_all=True))
     ctrl = procs(cli("drillstring_control.nodes.controller", "--ros-args", "--params-file",
                      str(params), "-r", f"__ns:={ns}"))
     ctrl.expect_stderr(f"in {ns}")  # its start-up log: node and subscriptions exist

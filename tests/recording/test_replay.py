@@ -78,9 +78,9 @@ def replay(bag, *args: str, timeout: float = 60.0) -> subprocess.CompletedProces
 @pytest.mark.parametrize("rate", [1.0, 10.0])
 def test_replay_counts_values_qos_and_timing(raw, bag, rate):
     ns = f"/rate{int(rate)}"
-    vel = Receiver(raw, f"rt{ns}/table_velocity", RawFloat64, raw_qos())
-    js = Receiver(raw, f"rt{ns}/joint_states", RawJointState, raw_qos())
-    wob = Receiver(raw, f"rt{ns}/wob", RawFloat64, raw_qos(transient_local=True))
+    vel = Receiver(raw, f"rt{ns}/table_velocity", RawFloat64, raw_qos(keep_all=True))
+    js = Receiver(raw, f"rt{ns}/joint_states", RawJointState, raw_qos(keep_all=True))
+    wob = Receiver(raw, f"rt{ns}/wob", RawFloat64, raw_qos(keep_all=True, transient_local=True))
     done = replay(bag, "--rate", str(rate), "--remap", f"/drillstring:={ns}")
     wait_count(vel, N_VEL)
     assert [s.data for s in vel.samples()] == [float(i) for i in range(N_VEL)]
@@ -121,10 +121,10 @@ def test_replay_counts_values_qos_and_timing(raw, bag, rate):
 
 def test_replay_window_clock_and_topic_filter(raw, bag):
     ns = "/window"
-    vel = Receiver(raw, f"rt{ns}/table_velocity", RawFloat64, raw_qos())
-    js = Receiver(raw, f"rt{ns}/joint_states", RawJointState, raw_qos())
-    wob = Receiver(raw, f"rt{ns}/wob", RawFloat64, raw_qos(transient_local=True))
-    clock = Receiver(raw, "rt/clock", RawClock, raw_qos(reliable=False))
+    vel = Receiver(raw, f"rt{ns}/table_velocity", RawFloat64, raw_qos(keep_all=True))
+    js = Receiver(raw, f"rt{ns}/joint_states", RawJointState, raw_qos(keep_all=True))
+    wob = Receiver(raw, f"rt{ns}/wob", RawFloat64, raw_qos(keep_all=True, transient_local=True))
+    clock = Receiver(raw, "rt/clock", RawClock, raw_qos(keep_all=True, reliable=False))
     replay(bag, "--clock", "--start", "0.5", "--duration", "0.5", "--rate", "2",
            "--topics", "/drillstring/table_velocity", "/drillstring/wob",
            "--remap", f"/drillstring:={ns}")

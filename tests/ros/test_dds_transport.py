@@ -19,25 +19,35 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
-from cyclonedds._clayer import ddspy_take, ddspy_write
+from cyclonedds._clayer import ddspy_write
 from cyclonedds.builtin import (
     BuiltinDataReader,
     BuiltinTopicDcpsParticipant,
     BuiltinTopicDcpsPublication,
     BuiltinTopicDcpsSubscription,
 )
-from cyclonedds.core import InstanceState, Policy, Qos, SampleState, ViewState
+from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import Domain, DomainParticipant
-from cyclonedds.idl import IdlStruct, types
-from cyclonedds.idl.annotations import final
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
-from cyclonedds.util import duration
+from dds_peer import (
+    FLOAT64_HASH,
+    INFINITE,
+    JOINT_STATE_HASH,
+    RAW_LOOPBACK,
+    RawFloat64,
+    RawHeader,
+    RawJointState,
+    RawParticipantInfo,
+    RawTime,
+    raw_qos,
+    take_raw_bytes,
+    wait_for,
+)
 
 from drillstring_sim.errors import ParameterError, TransportError, UnknownNameError
 
@@ -47,104 +57,6 @@ ROOT = Path(__file__).resolve().parents[2]
 NETWORK_ENV = "DRILLSTRING_DDS_NETWORK"
 DOMAIN = 1 + (os.getpid() % 100) * 2  # 1, 3, ..., 199: raw endpoint here, project in children
 LOCAL_DOMAIN = DOMAIN + 1  # project transport inside this process
-INFINITE = duration(infinite=True)
-ANY = SampleState.Any | ViewState.Any | InstanceState.Any
-# REP-2011 hashes as published by a Jazzy install (interop design doc), not computed here
-FLOAT64_HASH = "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"
-JOINT_STATE_HASH = "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
-
-RAW_LOOPBACK = """<CycloneDDS xmlns="https://cdds.io/config"><Domain Id="any">
-<General><Interfaces><NetworkInterface name="lo"/></Interfaces></General>
-<Discovery><ParticipantIndex>auto</ParticipantIndex>
-<MaxAutoParticipantIndex>32</MaxAutoParticipantIndex>
-<Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>"""
-
-
-# --- the test's own ROS 2 DDS types ---------------------------------------------------------
-
-
-@final
-@dataclass
-class RawTime(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: types.int32 = 0
-    nanosec: types.uint32 = 0
-
-
-@final
-@dataclass
-class RawHeader(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: RawTime = field(default_factory=RawTime)
-    frame_id: str = ""
-
-
-@final
-@dataclass
-class RawFloat64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
-    data: types.float64 = 0.0
-
-
-@final
-@dataclass
-class RawJointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    header: RawHeader = field(default_factory=RawHeader)
-    name: types.sequence[str] = field(default_factory=list)
-    position: types.sequence[types.float64] = field(default_factory=list)
-    velocity: types.sequence[types.float64] = field(default_factory=list)
-    effort: types.sequence[types.float64] = field(default_factory=list)
-
-
-@final
-@dataclass
-class RawGid(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
-    data: types.array[types.uint8, 16] = field(default_factory=lambda: bytes(16))
-
-
-@final
-@dataclass
-class RawNodeInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
-    # string<=256 in rmw_dds_common: the bound is part of the XTypes type both sides announce
-    node_namespace: types.bounded_str[256] = ""
-    node_name: types.bounded_str[256] = ""
-    reader_gid_seq: types.sequence[RawGid] = field(default_factory=list)
-    writer_gid_seq: types.sequence[RawGid] = field(default_factory=list)
-
-
-@final
-@dataclass
-class RawParticipantInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"):
-    gid: RawGid = field(default_factory=RawGid)
-    node_entities_info_seq: types.sequence[RawNodeInfo] = field(default_factory=list)
-
-
-def raw_qos(*, depth=100, keep_all=False, transient_local=False, reliable=True) -> Qos:
-    """What a ROS endpoint asks for, built by hand; XCDR1 is the only representation."""
-    return Qos(
-        Policy.History.KeepAll if keep_all else Policy.History.KeepLast(depth),
-        Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100))
-        if reliable
-        else Policy.Reliability.BestEffort,
-        Policy.Durability.TransientLocal if transient_local else Policy.Durability.Volatile,
-        Policy.DataRepresentation(use_cdrv0_representation=True),
-    )
-
-
-def take_raw_bytes(reader: DataReader) -> list[bytes]:
-    """The serialized samples (CDR header included) as they arrived, data-less ones skipped."""
-    ret = ddspy_take(reader._ref, ANY, 1000)
-    assert not isinstance(ret, int), f"take failed: {ret}"
-    return [data for data, info in ret if info.valid_data]
-
-
-def wait_for(predicate, timeout: float, what: str, poll: float = 0.01):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(poll)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-
-
 def padded_equal(received: bytes, own: bytes) -> bool:
     # a writer may pad the payload to a multiple of 4 with zeros
     return received[: len(own)] == own and set(received[len(own) :]) <= {0}
@@ -345,9 +257,9 @@ def policies(qos: Qos, kind) -> list:
 
 
 def test_project_publisher_seen_by_independent_raw_endpoint(raw):
-    vel_reader = DataReader(raw.dp, raw.topic("rt/drillstring/bit_velocity", RawFloat64), raw_qos())
+    vel_reader = DataReader(raw.dp, raw.topic("rt/drillstring/bit_velocity", RawFloat64), raw_qos(depth=100))
     js_reader = DataReader(
-        raw.dp, raw.topic("rt/drillstring/joint_states", RawJointState), raw_qos()
+        raw.dp, raw.topic("rt/drillstring/joint_states", RawJointState), raw_qos(depth=100)
     )
     info_reader = DataReader(
         raw.dp,
