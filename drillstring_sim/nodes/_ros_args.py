@@ -155,3 +155,27 @@ def split_generic(params: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any
     if "use_sim_time" in generic and not isinstance(generic["use_sim_time"], bool):
         raise ConfigError(f"use_sim_time = {generic['use_sim_time']!r}: must be true or false")
     return own, generic
+
+
+def node_identity(
+    argv: Sequence[str], node_name: str, namespace: str | None = None
+) -> tuple[list[str], str, str | None]:
+    """For nodes without parameters of their own (recorder, replay): take ``--ros-args``.
+
+    Returns the remaining arguments, the node name (``-r __node:=``) and the namespace
+    (``-r __ns:=``, None when not remapped). ``-p`` and ``--params-file`` entries may name
+    only the generic parameters (``use_sim_time``); anything else is an error naming it.
+
+    Raises
+    ------
+    ConfigError
+    """
+    ra = parse_ros_args(argv)
+    name = ra.node_name or node_name
+    own, _generic = split_generic(ra.parameters(name, ra.namespace or namespace or "/"))
+    if own:
+        raise ConfigError(
+            f"{name} has no parameter(s) {', '.join(sorted(own))}; it takes only "
+            f"{', '.join(sorted(GENERIC_PARAMETERS))}"
+        )
+    return ra.rest, name, ra.namespace

@@ -378,7 +378,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("topics", nargs="*", metavar="TOPIC", help="topics to record (default all)")
     p.add_argument("-o", "--output", default="run.mcap", metavar="BAG.mcap",
                    help="output file (default run.mcap); overwritten")
-    p.add_argument("--namespace", default=DEFAULT_NAMESPACE, help="the rig's namespace")
+    p.add_argument("--namespace", help=f"the rig's namespace (default {DEFAULT_NAMESPACE}; "
+                   "or --ros-args -r __ns:=/NS)")
     p.add_argument("--clock", choices=("sim", "wall", "auto"), default="auto",
                    help="time base of log_time (default auto)")
     p.add_argument("--clock-wait", type=float, default=2.0, metavar="S",
@@ -405,7 +406,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.clock_wait < 0 or args.flush_interval <= 0:
         raise ParameterError("--clock-wait must be >= 0 s and --flush-interval > 0 s")
-    specs = resolve_topics(args.namespace, args.topics)
+    namespace = args.namespace or getattr(args, "ros_namespace", None) or DEFAULT_NAMESPACE
+    node_name = getattr(args, "node_name", NODE_NAME)
+    specs = resolve_topics(namespace, args.topics)
     out = Path(args.output)
     stop = False
 
@@ -424,7 +427,7 @@ def run(args: argparse.Namespace) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     status = EXIT_OK
     try:
-        node = transport.create_node(NODE_NAME, args.namespace)
+        node = transport.create_node(node_name, namespace)
         rec = Recorder(node, writer, specs, clock=args.clock, clock_wait_s=args.clock_wait)
         for name, why in rec.skipped.items():
             _err(f"warning: not recording {name}: {why}")
@@ -468,7 +471,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``drillstring-record``: 0 ok, 1 stopped by a write error, 2 bad input."""
-    return run_main(PROG, run, build_parser(), argv)
+    return run_main(PROG, run, build_parser(), argv, ros_args=NODE_NAME)
 
 
 if __name__ == "__main__":

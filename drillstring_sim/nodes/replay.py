@@ -341,7 +341,9 @@ def run(args: argparse.Namespace) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     transport = create_transport(args.backend)
     try:
-        node = transport.create_node(NODE_NAME, "/")
+        node = transport.create_node(
+            getattr(args, "node_name", NODE_NAME), getattr(args, "ros_namespace", None) or "/"
+        )
         player = Player(node, args.bag, args.topics, remaps, args.clock)
         for name, why in player.skipped.items():
             _err(f"warning: not replaying {name}: {why}")
@@ -361,7 +363,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``drillstring-replay``: 0 ok (also when interrupted), 2 bad input."""
     warnings.showwarning = _show_warning  # a recovered (truncated) bag: one line, once
     warnings.simplefilter("once")
-    return run_main(PROG, run, build_parser(), argv)
+    return run_main(PROG, run, build_parser(), argv, ros_args=NODE_NAME)
 
 
 if __name__ == "__main__":
