@@ -7,6 +7,8 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
+import numpy as np
+
 from drillstring_sim.errors import ParameterError, UnknownNameError
 from drillstring_sim.physics.torque import AffineTorque
 
@@ -14,22 +16,64 @@ from drillstring_sim.physics.torque import AffineTorque
 class Measurement(NamedTuple):
     """What a controller sees at one instant (a NamedTuple: cheap to build per RK stage).
 
+    The fields may also be numpy arrays of equal shape, one value per lane of a batched
+    run (``drillstring_sim.maps``); the laws use elementwise arithmetic only.
+
     Attributes
     ----------
     table_angle, bit_angle : float, rad
     table_speed, bit_speed : float, rad/s
+    surface_torque : float, N·m
+        Torque in the string just below the table, as a surface torque sub measures it:
+        the first spring-damper's ``k_0 (φ_0 − φ_1) + c_0 (ω_0 − ω_1)``. NaN when the
+        source does not provide it.
     """
 
     table_angle: float
     bit_angle: float
     table_speed: float
     bit_speed: float
+    surface_torque: float = math.nan
 
     @classmethod
-    def from_state(cls, x: Sequence[float]) -> Measurement:
-        """From a chain state vector ``(φ..., ω...)`` (table first, bit last)."""
+    def from_state(cls, x: Sequence[float], coupling: tuple[float, float] | None = None
+                   ) -> Measurement:
+        """From a chain state vector ``(φ..., ω...)`` (table first, bit last).
+
+        ``coupling`` = (k_0 N·m/rad, c_0 N·m·s/rad) of the first spring-damper gives the
+        surface torque; without it the field is NaN. ``x`` may be a (lanes, 2N) array.
+        """
+        if getattr(x, "ndim", 1) == 2:
+            n = x.shape[1] >> 1
+            tq = (math.nan if coupling is None else
+                  coupling[0] * (x[:, 0] - x[:, 1]) + coupling[1] * (x[:, n] - x[:, n + 1]))
+            return cls(x[:, 0], x[:, n - 1], x[:, n], x[:, -1], tq)
         n = len(x) >> 1
-        return cls(x[0], x[n - 1], x[n], x[-1])
+        if coupling is None:
+            return cls(x[0], x[n - 1], x[n], x[-1])
+        tq = coupling[0] * (x[0] - x[1]) + coupling[1] * (x[n] - x[n + 1])
+        return cls(x[0], x[n - 1], x[n], x[-1], tq)
+
+
+class SurfaceMeasurement(NamedTuple):
+    """The part of a :class:`Measurement` available at the surface: what surface-only laws
+    (``softspeed``, ``ztorque``) are given. It has no bit fields, so such a law cannot read
+    them.
+
+    Attributes
+    ----------
+    table_angle : float, rad
+    table_speed : float, rad/s
+    surface_torque : float, N·m
+    """
+
+    table_angle: float
+    table_speed: float
+    surface_torque: float
+
+    @classmethod
+    def of(cls, m: Measurement) -> SurfaceMeasurement:
+        return cls(m.table_angle, m.table_speed, m.surface_torque)
 
 
 class Controller(ABC):
@@ -86,10 +130,51 @@ class Controller(ABC):
 
 
 def saturate(u: float, limit: float | None) -> float:
-    """Clip ``u`` to ``[-limit, limit]`` N·m; ``None`` means no limit."""
+    """Clip ``u`` to ``[-limit, limit]`` N·m; ``None`` means no limit (arrays elementwise)."""
     if limit is None:
         return u
+    if isinstance(u, np.ndarray):
+        return np.clip(u, -limit, limit)
     return max(-limit, min(limit, u))
+
+
+def where(cond, a, b):
+    """``a if cond else b``, elementwise when ``cond`` is an array (batched lanes)."""
+    if isinstance(cond, np.ndarray):
+        return np.where(cond, a, b)
+    return a if cond else b
+
+
+class StatefulController(Controller):
+    """Base of the laws with internal state (integrators, filters): sampled mode only.
+
+    State advances in :meth:`update` only; :meth:`command` evaluates the law with the state
+    as it is. ``force`` (None, True, False) overrides the ``t_on`` switch (the controller
+    node's ``controller/enable``): True runs the law, False holds ``u0``.
+    """
+
+    stateless = False
+
+    def __init__(self) -> None:
+        self.force: bool | None = None
+        self.reset()
+
+    def active(self, t: float) -> bool:
+        if self.force is not None:
+            return self.force
+        return t >= self.t_on
+
+    def breakpoints(self) -> tuple[float, ...]:
+        return (self.t_on,) if math.isfinite(self.t_on) else ()
+
+    def update(self, t: float, dt: float, m: Measurement) -> float:
+        if not dt >= 0.0:
+            raise ParameterError(f"dt = {dt!r} s: a controller update needs dt >= 0")
+        return self.advance(t, dt, m)
+
+    @abstractmethod
+    def advance(self, t: float, dt: float, m: Measurement) -> float:
+        """Advance the state by ``dt`` (s; >= 0, checked) and return the command, N·m."""
 
 
 def check_limit(limit: float | None) -> float | None:
@@ -105,11 +190,15 @@ def check_limit(limit: float | None) -> float | None:
 def _registry() -> dict[str, type[Controller]]:
     from drillstring_control.constant import ConstantTorque
     from drillstring_control.pd import PDController
+    from drillstring_control.pid import PIDController
+    from drillstring_control.softspeed import SoftSpeedController
+    from drillstring_control.ztorque import ZTorqueController
 
-    return {c.name: c for c in (PDController, ConstantTorque)}
+    return {c.name: c for c in (PDController, ConstantTorque, PIDController,
+                                SoftSpeedController, ZTorqueController)}
 
 
-CONTROLLERS: tuple[str, ...] = ("pd", "constant")
+CONTROLLERS: tuple[str, ...] = ("pd", "constant", "pid", "softspeed", "ztorque")
 
 
 def get_controller_class(name: str) -> type[Controller]:

@@ -35,3 +35,23 @@ drillstring_controller:
       k1: 500.0                             # N·m/rad: twist gain
       k2: 300.0                             # N·m·s/rad: table-speed error gain
       k3: 200.0                             # N·m·s/rad: bit-speed error gain
+    actuator:                               # drive realism, all 0 = off (the paper's ideal drive)
+      slew_rate: 0.0                        # N·m/s: largest rate of change of the drive torque
+      lag: 0.0                              # s: first-order drive time constant
+      delay: 0.0                            # s: measurement delay seen by the law
+    sensor:                                 # controller node: surface torque from joint_states
+      surface_stiffness: 700.0              # N·m/rad: first section, kp (torque sub model)
+      surface_damping: 150.0                # N·m·s/rad: first section, cp
+    pid:                                    # eq. 3 plus integral action on the bit-speed error
+      k1: 250.0                             # N·m/rad: twist gain (half the paper's: see pid.py)
+      k2: 300.0                             # N·m·s/rad: table-speed error gain
+      k3: 200.0                             # N·m·s/rad: bit-speed error gain
+      ki: 50.0                              # N·m/rad: integral gain (anti-windup: torque_limit)
+    softspeed:                              # table speed PI (Kyllingstad & Nessjøen 2009)
+      kp: 1400.0                            # N·m·s/rad: P = ζ = sqrt(kp·J1), pipe impedance
+      ki: 355.155637                        # N·m/rad: I = Jt·ωs², ωs = 0.6247 rad/s
+    ztorque:                                # speed PI with torque feedback (Dwars et al. 2015)
+      kp: 7000.0                            # N·m·s/rad: stiff speed loop, 5 ζ
+      ki: 355.155637                        # N·m/rad: Jt·ωs²
+      impedance: 1400.0                     # N·m·s/rad: ζ = sqrt(kp·J1)
+      tau_f: 3.20141                        # s: torque high-pass corner, 2/ωs

@@ -153,6 +153,8 @@ def _run_sampled(sc: Scenario, plant: PlantCore, rec: _Record, pts: list[int], p
     model = plant.model
     wob_steps = {s_to_ns(t): w for t, w in sc.wob_schedule}
     held = plant.torque
+    # The surface torque sub reads the first section's torque (surface-only laws use it).
+    coupling = (model.chain.stiffness[0], model.chain.damping[0])
     for i, a in enumerate(pts):
         t = ns_to_s(a)
         if a in wob_steps:
@@ -160,7 +162,7 @@ def _run_sampled(sc: Scenario, plant: PlantCore, rec: _Record, pts: list[int], p
         x = plant.state
         before = held
         if a % ctrl_ns == 0:
-            held = ctrl.update(t, sc.control_period, Measurement.from_state(x))
+            held = ctrl.update(t, sc.control_period, Measurement.from_state(x, coupling))
             plant.set_torque(held)
         if a % pub_ns == 0:
             k = a // pub_ns

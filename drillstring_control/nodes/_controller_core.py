@@ -53,9 +53,12 @@ class ControlOutput:
                 1.0 if self.enabled else 0.0]
 
 
-def measurement_from_joint_state(position: Sequence[float], velocity: Sequence[float]
-                                 ) -> Measurement:
+def measurement_from_joint_state(position: Sequence[float], velocity: Sequence[float],
+                                 coupling: tuple[float, float] | None = None) -> Measurement:
     """Table (first joint) and bit (last joint) angle and speed from JointState arrays.
+
+    With ``coupling`` = (k N·m/rad, c N·m·s/rad) the surface torque is the first section's
+    ``k (φ_0 − φ_1) + c (ω_0 − ω_1)`` (what a torque sub below the table reads); else NaN.
 
     Raises
     ------
@@ -68,8 +71,13 @@ def measurement_from_joint_state(position: Sequence[float], velocity: Sequence[f
             f"positions and {len(velocity)} velocities"
         )
     m = Measurement(position[0], position[-1], velocity[0], velocity[-1])
-    if not all(math.isfinite(v) for v in m):
-        raise ValueError(f"joint_states has non-finite table/bit values {tuple(m)}")
+    if not all(math.isfinite(v) for v in m[:4]):
+        raise ValueError(f"joint_states has non-finite table/bit values {tuple(m[:4])}")
+    if coupling is not None:
+        tq = coupling[0] * (position[0] - position[1]) + coupling[1] * (velocity[0] - velocity[1])
+        if not math.isfinite(tq):
+            raise ValueError(f"joint_states gives a non-finite surface torque {tq!r}")
+        m = m._replace(surface_torque=tq)
     return m
 
 
@@ -79,6 +87,8 @@ class ControllerCore:
     Parameters
     ----------
     controller : Controller
+    coupling : (float, float), optional
+        Torque-sub model (N·m/rad, N·m·s/rad) the adapter uses to fill ``surface_torque``.
 
     Attributes
     ----------
@@ -90,8 +100,11 @@ class ControllerCore:
         Log records for the adapter (once per incident).
     """
 
-    def __init__(self, controller: Controller) -> None:
+    def __init__(self, controller: Controller,
+                 coupling: tuple[float, float] | None = None) -> None:
         self.ctrl = controller
+        #: (k, c) of the surface torque sub's section, for measurement_from_joint_state.
+        self.coupling = coupling
         self.enabled: bool | None = None
         self.t_prev: float | None = None
         self.last: ControlOutput | None = None
@@ -114,10 +127,14 @@ class ControllerCore:
             self._log(logging.INFO, "controller enabled" if flag
                       else "controller disabled (open loop, u0)")
         self.enabled = flag
+        if not self.ctrl.stateless and hasattr(self.ctrl, "force"):
+            self.ctrl.force = flag  # a stateful law keeps its state and switches itself
 
     def _active(self, t: float) -> bool:
         if self.enabled is not None:
             return self.enabled
+        if not self.ctrl.stateless and hasattr(self.ctrl, "active"):
+            return bool(self.ctrl.active(t))
         bps = self.ctrl.breakpoints()
         return bool(bps) and t >= bps[0]
 
@@ -127,7 +144,7 @@ class ControllerCore:
         if self._bad_run:
             self._log(logging.INFO, f"measurements valid again after {self._bad_run} rejected")
             self._bad_run = 0
-        if self.enabled is None:
+        if self.enabled is None or not self.ctrl.stateless:
             dt = 0.0 if self.t_prev is None else t - self.t_prev
             if dt < 0:  # the plant restarted: start afresh
                 self.ctrl.reset()

@@ -10,8 +10,12 @@ The law's time is the joint_states header stamp (the plant's node time), in ever
 open-loop torque u0. Pending enable messages are always applied before a measurement that
 arrived with them is used.
 
-Parameters (node key ``drillstring_controller``): controller (pd | constant), vd (rad/s),
-u0 (N·m), t_on (s, .inf = never), torque_limit (N·m, 0 = none), pd.k1, pd.k2, pd.k3, and
+Parameters (node key ``drillstring_controller``): controller (pd | constant | pid | softspeed |
+ztorque; ``--controller NAME`` overrides it), vd (rad/s), u0 (N·m), t_on (s, .inf = never),
+torque_limit (N·m, 0 = none), actuator.slew_rate / lag / delay, sensor.surface_stiffness /
+surface_damping (the torque sub's section, for ztorque), the law's own (pd.k1..k3,
+pid.k1..k3, pid.ki, softspeed.kp, softspeed.ki, ztorque.kp, ztorque.ki, ztorque.impedance,
+ztorque.tau_f), and
 use_sim_time (the node clock follows /clock; only used for logging here). Set them with
 ``--ros-args --params-file FILE -p name:=value``.
 """
@@ -24,7 +28,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from drillstring_control.config import controller_from_params
+from drillstring_control.base import CONTROLLERS
+from drillstring_control.config import controller_from_params, surface_coupling_from_params
 from drillstring_control.nodes._controller_core import (
     STATE_FIELDS,
     ControllerCore,
@@ -53,6 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    p.add_argument("--controller", metavar="NAME", choices=CONTROLLERS,
+                   help="control law (overrides the controller parameter): "
+                   + ", ".join(CONTROLLERS))
     p.add_argument("--rt-priority", type=int, default=0, metavar="N",
                    help="run with SCHED_FIFO priority N (1..99; needs the privilege); 0 = off")
     return p
@@ -106,7 +114,7 @@ class ControllerNode:
         for js in batch:
             t = self.msgs.to_seconds(js.header.stamp)
             try:
-                m = measurement_from_joint_state(js.position, js.velocity)
+                m = measurement_from_joint_state(js.position, js.velocity, self.core.coupling)
             except ValueError as e:
                 out = self.core.reject(t, str(e))
             else:
@@ -144,9 +152,13 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
 
     def config():
         own, generic = split_generic(ra.parameters(node_name, namespace))
-        return controller_from_params(own, where=f"node {node_name}"), generic
+        if args.controller:
+            own["controller"] = args.controller
+        where = f"node {node_name}"
+        coupling = surface_coupling_from_params(own, where=where)
+        return controller_from_params(own, where=where), coupling, generic
 
-    ctrl, generic = startup(config)
+    ctrl, coupling, generic = startup(config)
     log = setup_logging(node_name)
     from drillstring_sim.ros.transport import create_transport
 
@@ -155,7 +167,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     stopper.on_stop(transport.interrupt)
     try:
         node = transport.create_node(node_name, namespace)
-        cn = ControllerNode(ControllerCore(ctrl), node, bool(generic.get("use_sim_time")), log)
+        cn = ControllerNode(ControllerCore(ctrl, coupling), node, bool(generic.get("use_sim_time")), log)
         log.info("%s in %s: %r, backend %s", node_name, namespace, ctrl, transport.backend)
         cn.spin(stopper)
         log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))

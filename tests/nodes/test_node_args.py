@@ -111,7 +111,7 @@ def test_bad_wob_values(text, words):
         ("drillstring_sim.nodes.plant", ["--ros-args", "--params-file", "/nonexistent.yaml"],
          "nonexistent"),
         ("drillstring_control.nodes.controller", ["--ros-args", "-p", "pd.k1:=-1.0"], "k1"),
-        ("drillstring_control.nodes.controller", ["--ros-args", "-p", "controller:=pid"], "pid"),
+        ("drillstring_control.nodes.controller", ["--ros-args", "-p", "controller:=lqr"], "lqr"),
         ("drillstring_control.nodes.controller", ["--ros-args", "-p", "use_sim_time:=3"],
          "use_sim_time"),
         ("drillstring_sim.nodes.wob", ["garbage"], "garbage"),
@@ -127,3 +127,27 @@ def test_startup_errors_exit_2_naming_the_parameter(main_path, argv, words, caps
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert words in err and "error" in err and len(err.strip().splitlines()) == 1
+
+
+def test_node_identity_for_nodes_without_parameters():
+    from drillstring_sim.nodes._ros_args import node_identity
+
+    rest, name, ns = node_identity(
+        ["-o", "x.mcap", "--ros-args", "-r", "__ns:=/rig2", "-r", "__node:=rec2",
+         "-p", "use_sim_time:=true"], "drillstring_recorder")
+    assert (rest, name, ns) == (["-o", "x.mcap"], "rec2", "/rig2")
+    assert node_identity(["a.mcap"], "drillstring_replay") == (["a.mcap"], "drillstring_replay",
+                                                               None)
+    with pytest.raises(ConfigError, match="has no parameter.*wob"):
+        node_identity(["--ros-args", "-p", "wob:=1.0"], "drillstring_recorder")
+
+
+@pytest.mark.parametrize("module", ["drillstring_sim.nodes.recorder",
+                                    "drillstring_sim.nodes.replay"])
+def test_recorder_and_replay_reject_unknown_ros_parameter(module, capsys):
+    import importlib
+
+    main = importlib.import_module(module).main
+    assert main(["x.mcap", "--ros-args", "-p", "rate:=2"]) == 2
+    err = capsys.readouterr().err
+    assert "has no parameter(s) rate" in err and err.count("\n") == 1

@@ -1,0 +1,28 @@
+"""``--engine dask``: the map's batches as tasks on a dask cluster (optional dependency)."""
+
+from __future__ import annotations
+
+from drillstring_sim.errors import ConfigError
+
+
+def run_chunks(sc, chunks, scheduler: str | None):
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ConfigError("--engine dask needs dask[distributed] (pip install "
+                          "'dask[distributed]')") from None
+    from drillstring_sim.maps.batch import run_batch
+
+    if scheduler:
+        client = Client(scheduler)
+        cluster = None
+    else:
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True)
+        client = Client(cluster)
+    try:
+        futures = [client.submit(run_batch, sc, w, v, pure=False) for w, v in chunks]
+        return client.gather(futures)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

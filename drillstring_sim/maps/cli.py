@@ -1,0 +1,139 @@
+"""Stick-slip map of one controller over a grid of weight on bit and desired speed.
+
+Every grid point is simulated from rest (the law on from t = 0, sampled at 10 ms, rk4 at
+10 ms), batched: all points advance together as one array. Per point: the severity index
+over the last 20 s (drillstring_sim.metrics convention; > 0.5 is marked as stick-slip in the
+figure), the steady-state error vd − mean bit speed over the last 10 s, and the peak table
+torque.
+
+Example: drillstring-map --controller pid --wob 5kN:60kN:12 --vd 1:12:12 -o map.png --csv map.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from drillstring_control.base import CONTROLLERS
+from drillstring_sim.cli._common import EXIT_OK, run_main
+from drillstring_sim.errors import ConfigError
+from drillstring_sim.maps.batch import BatchResult, map_scenario, run_batch
+from drillstring_sim.maps.grid import parse_grid
+
+PROG = "drillstring-map"
+CSV_FIELDS = ("wob_N", "vd_rad_s", "severity", "ss_error_rad_s", "peak_torque_Nm")
+#: Severity index above which a point counts as stick-slip.
+STICK_SLIP_SSI = 0.5
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--controller", default="pd", choices=CONTROLLERS, metavar="NAME",
+                   help="control law: " + ", ".join(CONTROLLERS))
+    p.add_argument("--wob", default="5kN:60kN:12", help="WOB grid START:STOP:COUNT (N, kN)")
+    p.add_argument("--vd", default="1:12:12", help="desired speed grid START:STOP:COUNT, rad/s")
+    p.add_argument("--duration", type=float, default=200.0, metavar="S", help="run length, s")
+    p.add_argument("-o", "--output", metavar="MAP.png", help="heat-map figure")
+    p.add_argument("--csv", metavar="MAP.csv", help="per-point table")
+    p.add_argument("--batch-size", type=int, default=4096, metavar="N",
+                   help="grid points per batch")
+    p.add_argument("--engine", choices=("local", "dask"), default="local",
+                   help="local (default) or dask: batches go to a dask cluster")
+    p.add_argument("--scheduler", metavar="ADDR",
+                   help="dask scheduler address (default: a local dask cluster)")
+    p.add_argument("-q", "--quiet", action="store_true")
+    return p
+
+
+def compute_map(controller: str, wob: np.ndarray, vd: np.ndarray, duration: float = 200.0,
+                batch_size: int = 4096, engine: str = "local", scheduler: str | None = None
+                ) -> BatchResult:
+    """The map over the grid ``wob`` x ``vd`` (lanes in row-major order: WOB outer)."""
+    if batch_size < 1:
+        raise ConfigError(f"batch_size = {batch_size!r}: must be >= 1")
+    sc = map_scenario(controller, duration)
+    ww, vv = np.meshgrid(wob, vd, indexing="ij")
+    ww, vv = ww.ravel(), vv.ravel()
+    chunks = [(ww[i:i + batch_size], vv[i:i + batch_size]) for i in range(0, ww.size, batch_size)]
+    if engine == "dask":
+        from drillstring_sim.maps._dask import run_chunks
+
+        parts = run_chunks(sc, chunks, scheduler)
+    else:
+        parts = [run_batch(sc, w, v) for w, v in chunks]
+    return BatchResult(*(np.concatenate([getattr(p, f) for p in parts])
+                         for f in BatchResult.__dataclass_fields__))
+
+
+def write_csv(res: BatchResult, path: str) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_FIELDS)
+        for row in zip(res.wob, res.vd, res.severity, res.ss_error, res.peak_torque):
+            w.writerow([f"{v:.17g}" for v in row])
+
+
+def plot_map(res: BatchResult, wob: np.ndarray, vd: np.ndarray, title: str = "", fig=None):
+    """Severity, steady-state error and peak torque as three heat-maps; returns the figure."""
+    if fig is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(13, 4))
+    shape = (wob.size, vd.size)
+    axes = fig.subplots(1, 3)
+    ext = [vd[0], vd[-1], wob[0] / 1e3, wob[-1] / 1e3]
+    data = [(np.minimum(res.severity, 2.0), "severity index (clipped at 2)"),
+            (res.ss_error, "steady-state error vd − ω_bit (rad/s)"),
+            (res.peak_torque / 1e3, "peak table torque (kN·m)")]
+    for ax, (z, label) in zip(axes, data):
+        im = ax.imshow(z.reshape(shape), origin="lower", aspect="auto", extent=ext)
+        fig.colorbar(im, ax=ax, label=label)
+        ax.set_xlabel("desired speed vd (rad/s)")
+        ax.set_ylabel("WOB (kN)")
+        if vd.size > 1 and wob.size > 1:
+            ax.contour(vd, wob / 1e3, res.severity.reshape(shape), levels=[STICK_SLIP_SSI],
+                       colors="w", linewidths=1.0)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def _run(args: argparse.Namespace) -> int:
+    wob = parse_grid(args.wob, "--wob")
+    vd = parse_grid(args.vd, "--vd")
+    if not args.duration > 0:
+        raise ConfigError(f"--duration = {args.duration!r}: must be > 0 s")
+    t0 = time.perf_counter()
+    res = compute_map(args.controller, wob, vd, args.duration, args.batch_size, args.engine,
+                      args.scheduler)
+    elapsed = time.perf_counter() - t0
+    if args.csv:
+        write_csv(res, args.csv)
+    if args.output:
+        fig = plot_map(res, wob, vd, f"{args.controller}: stick-slip map ({args.duration:g} s runs)")
+        fig.savefig(args.output, dpi=100)
+    if not args.quiet:
+        ss = int(np.sum(res.severity > STICK_SLIP_SSI))
+        print(f"{args.controller}: {res.wob.size} points ({wob.size} WOB x {vd.size} vd) of "
+              f"{args.duration:g} s in {elapsed:.2f} s; stick-slip (SSI > {STICK_SLIP_SSI}) at "
+              f"{ss}; max |steady-state error| {np.max(np.abs(res.ss_error)):.3g} rad/s; "
+              f"peak torque {np.max(res.peak_torque):.0f} N·m")
+        for path in (args.csv, args.output):
+            if path:
+                print(f"wrote {path}")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_main(PROG, _run, build_parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
