@@ -17,7 +17,9 @@ def run_chunks(sc, chunks, scheduler: str | None):
         client = Client(scheduler)
         cluster = None
     else:
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True)
+        # A throw-away cluster on this host: scheduler, workers and dashboard on loopback only.
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
         client = Client(cluster)
     try:
         futures = [client.submit(run_batch, sc, w, v, pure=False) for w, v in chunks]
