@@ -177,6 +177,13 @@ class StatefulController(Controller):
         """Advance the state by ``dt`` (s; >= 0, checked) and return the command, N·m."""
 
 
+def check_switch_time(name: str, value: object) -> float:
+    """A switch-on time in s: any number but NaN (``inf`` = never); bools are refused."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
+        raise ParameterError(f"{name} = {value!r}: must be a number of seconds (inf = never)")
+    return float(value)
+
+
 def check_limit(limit: float | None) -> float | None:
     if limit is None:
         return None

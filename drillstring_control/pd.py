@@ -12,7 +12,13 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from drillstring_control.base import Controller, Measurement, check_limit, saturate
+from drillstring_control.base import (
+    Controller,
+    Measurement,
+    check_limit,
+    check_switch_time,
+    saturate,
+)
 from drillstring_sim.errors import ParameterError
 from drillstring_sim.physics._checks import finite, non_negative
 from drillstring_sim.physics.torque import AffineTorque
@@ -67,11 +73,7 @@ class PDController(Controller):
             raise ParameterError(f"gains = {self.gains!r}: must be a PDGains")
         object.__setattr__(self, "vd", finite("vd", self.vd))
         object.__setattr__(self, "u0", finite("u0", self.u0))
-        if isinstance(self.t_on, bool) or not isinstance(self.t_on, (int, float)) or math.isnan(
-            self.t_on
-        ):
-            raise ParameterError(f"t_on = {self.t_on!r}: must be a number of seconds (inf = never)")
-        object.__setattr__(self, "t_on", float(self.t_on))
+        object.__setattr__(self, "t_on", check_switch_time("t_on", self.t_on))
         object.__setattr__(self, "torque_limit", check_limit(self.torque_limit))
 
     def law(self, m: Measurement) -> float:

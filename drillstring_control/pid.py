@@ -28,7 +28,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from drillstring_control.base import Measurement, StatefulController, check_limit, saturate, where
+from drillstring_control.base import (
+    Measurement,
+    StatefulController,
+    check_limit,
+    check_switch_time,
+    saturate,
+    where,
+)
 from drillstring_control.pd import PDGains
 from drillstring_sim.errors import ParameterError
 from drillstring_sim.physics._checks import finite, non_negative
@@ -67,11 +74,7 @@ class PIDController(StatefulController):
         self.ki = non_negative("ki", self.ki)
         self.vd = finite("vd", self.vd)
         self.u0 = finite("u0", self.u0)
-        if isinstance(self.t_on, bool) or not isinstance(self.t_on, (int, float)) or (
-            self.t_on != self.t_on
-        ):
-            raise ParameterError(f"t_on = {self.t_on!r}: must be a number of seconds (inf = never)")
-        self.t_on = float(self.t_on)
+        self.t_on = check_switch_time("t_on", self.t_on)
         self.torque_limit = check_limit(self.torque_limit)
         super().__init__()
 

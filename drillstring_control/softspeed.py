@@ -29,11 +29,11 @@ from drillstring_control.base import (
     StatefulController,
     SurfaceMeasurement,
     check_limit,
+    check_switch_time,
     saturate,
     where,
 )
 from drillstring_control.tuning import pipe_impedance, stick_slip_frequency
-from drillstring_sim.errors import ParameterError
 from drillstring_sim.physics._checks import finite, non_negative
 from drillstring_sim.physics.params import paper_chain
 
@@ -50,11 +50,7 @@ class _SurfaceLaw(StatefulController):
     def _check_common(self) -> None:
         self.vd = finite("vd", self.vd)
         self.u0 = finite("u0", self.u0)
-        if isinstance(self.t_on, bool) or not isinstance(self.t_on, (int, float)) or (
-            self.t_on != self.t_on
-        ):
-            raise ParameterError(f"t_on = {self.t_on!r}: must be a number of seconds (inf = never)")
-        self.t_on = float(self.t_on)
+        self.t_on = check_switch_time("t_on", self.t_on)
         self.torque_limit = check_limit(self.torque_limit)
 
     def __eq__(self, other: object) -> bool:

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from dds_peer import wait_for
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = str(ROOT / "config" / "paper.yaml")
@@ -79,16 +80,6 @@ def nodes(tmp_path):
     yield start
     for p in started:
         p.kill()
-
-
-def wait_for(predicate, timeout: float, what: str, poll: float = 0.01):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(poll)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
 @pytest.fixture
