@@ -16,6 +16,6 @@ echo "== recorder: joint_states + Float64 topics at 1 kHz (${secs} s)"
 python benchmarks/bench_recorder.py --seconds "$secs" --json > "$out/recorder.json"
 if [ -f benchmarks/bench_map.py ]; then
   echo "== stick-slip map: batched vs loop of single runs"
-  python benchmarks/bench_map.py --json > "$out/map.json"
+  python benchmarks/bench_map.py | tee "$out/map.txt"
 fi
 echo "figures in $out/"
