@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from drillstring_control.base import Controller, Measurement
+from drillstring_sim.timebase import ns_to_s, s_to_ns
 
 #: Labels of the ``controller/state`` entries, in order.
 STATE_FIELDS = ("stamp", "reference", "feedback", "error", "command", "enabled")
@@ -145,7 +146,9 @@ class ControllerCore:
             self._log(logging.INFO, f"measurements valid again after {self._bad_run} rejected")
             self._bad_run = 0
         if self.enabled is None or not self.ctrl.stateless:
-            dt = 0.0 if self.t_prev is None else t - self.t_prev
+            # Stamp difference via integer ns: exact multiples of the period give exactly the
+            # period (0.01, not 0.010000000000002), so stateful laws match the offline run.
+            dt = 0.0 if self.t_prev is None else ns_to_s(s_to_ns(t) - s_to_ns(self.t_prev))
             if dt < 0:  # the plant restarted: start afresh
                 self.ctrl.reset()
                 dt = 0.0

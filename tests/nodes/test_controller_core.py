@@ -80,3 +80,29 @@ def test_bad_joint_states_are_refused(pos, vel):
 def test_measurement_takes_table_first_and_bit_last():
     m = measurement_from_joint_state([1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0])
     assert m == Measurement(1.0, 4.0, 5.0, 8.0)
+
+
+@pytest.mark.parametrize("law", ["pid", "softspeed", "ztorque"])
+def test_stateful_laws_in_the_node_core_reproduce_the_offline_commands(law):
+    """The node's core (as `drillstring-controller --controller LAW` builds it from the params
+    file) fed the offline run's samples gives the offline commands, float for float: the
+    stateful laws advance their state by the stamp difference, as the sampled simulator does."""
+    from dataclasses import replace
+
+    from drillstring_control.config import controller_from_params
+    from drillstring_sim.params_file import node_params
+    from drillstring_sim.scenario import CONTROLLER_NODE, packaged_params, preset
+    from drillstring_sim.simulate import simulate
+
+    params = {**node_params(packaged_params(), CONTROLLER_NODE), "controller": law}
+    base = preset("fig3_pd")
+    sc = replace(base.with_overrides(duration=40.0, control_mode="sampled"),
+                 controller=controller_from_params(params))
+    r = simulate(sc)
+    core = ControllerCore(controller_from_params(params), coupling=(700.0, 150.0))
+    got = [
+        core.step(float(t), measurement_from_joint_state(p, v, core.coupling)).command
+        for t, p, v in zip(r.t, r.position, r.velocity)
+    ]
+    assert got == list(r.table_torque)
+    assert len(set(got)) > 10  # a live law, not a constant
