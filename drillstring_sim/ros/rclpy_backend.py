@@ -179,13 +179,7 @@ class RclpyPublisher(Publisher):
         self.topic = getattr(self._pub, "topic_name", topic)  # after --ros-args remapping
         self._closed = False
 
-    def publish(self, msg: Any) -> None:
-        if type(msg) is not self._cls:
-            raise ParameterError(
-                f"publisher on {self.topic!r} sends {self.type_name}, got {type(msg).__name__}"
-            )
-        if self._closed:
-            raise TransportError(f"publisher on {self.topic!r} is closed")
+    def _send(self, msg: Any) -> None:
         try:
             ros_msg = self._converter.to_foreign(msg)
         except (AssertionError, TypeError, ValueError) as exc:  # rclpy setters assert

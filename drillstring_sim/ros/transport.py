@@ -92,8 +92,10 @@ class Publisher(ABC):
     topic: str
     type_name: str
     qos: QosProfile
+    #: The :mod:`~drillstring_sim.ros.msgs` class this publisher sends (set by the backend).
+    _cls: type
+    _closed: bool
 
-    @abstractmethod
     def publish(self, msg: Any) -> None:
         """Send one message (an instance of the :mod:`~drillstring_sim.ros.msgs` class).
 
@@ -104,6 +106,17 @@ class Publisher(ABC):
         TransportError
             If the publisher is closed or the middleware fails.
         """
+        if type(msg) is not self._cls:
+            raise ParameterError(
+                f"publisher on {self.topic!r} sends {self.type_name}, got {type(msg).__name__}"
+            )
+        if self._closed:
+            raise TransportError(f"publisher on {self.topic!r} is closed")
+        self._send(msg)
+
+    @abstractmethod
+    def _send(self, msg: Any) -> None:
+        """Hand a checked message to the middleware (backend-specific)."""
 
     @abstractmethod
     def matched_count(self) -> int:

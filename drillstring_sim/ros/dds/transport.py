@@ -112,13 +112,7 @@ class DdsPublisher(Publisher):
         self.gid = gid_of(self._writer)
         self._closed = False
 
-    def publish(self, msg: Any) -> None:
-        if type(msg) is not self._cls:
-            raise ParameterError(
-                f"publisher on {self.topic!r} sends {self.type_name}, got {type(msg).__name__}"
-            )
-        if self._closed:
-            raise TransportError(f"publisher on {self.topic!r} is closed")
+    def _send(self, msg: Any) -> None:
         try:
             self._writer.write(msg)
         except DDSException as exc:
