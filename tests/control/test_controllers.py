@@ -69,6 +69,9 @@ def test_gains_rejected():
 
 
 def test_registry():
+    from drillstring_control.base import CONTROLLERS, _registry
+
+    assert sorted(CONTROLLERS) == sorted(_registry())  # the advertised names are the real ones
     assert get_controller_class("pd") is PDController
     with pytest.raises(UnknownNameError, match="valid: constant, pd"):
         get_controller_class("lqr")
