@@ -23,7 +23,7 @@ setup(
     maintainer=_MANIFEST.findtext("maintainer"),
     maintainer_email=_MANIFEST.find("maintainer").get("email"),
     # namespace discovery, as pyproject.toml's packages.find does: a folder without an
-    # __init__.py (drillstring_sim itself has none) is still a package
+    # __init__.py (e.g. a folder of data files) is still found
     packages=find_namespace_packages(
         include=[PACKAGE, PACKAGE + ".*"], exclude=["*.__pycache__", "*.__pycache__.*"]
     ),

@@ -310,8 +310,8 @@ def test_executable_starts_and_answers_help(build, pkg, exe, module):
     assert done.returncode == 0, f"{path} --help:\n{done.stdout}\n{done.stderr}"
     assert "usage" in done.stdout.lower()
     # The module must come from the workspace, not from a pip install of the repository that
-    # happens to be in the same interpreter (drillstring_sim is a namespace package, so the
-    # two would merge silently). cwd: `-c` puts the working directory first on sys.path.
+    # happens to be in the same interpreter (whichever comes first on sys.path would win
+    # silently). cwd: `-c` puts the working directory first on sys.path.
     where = subprocess.run(
         [sys.executable, "-c", f"import {module} as m; print(m.__file__)"],
         cwd=build.workspace,
