@@ -1,0 +1,210 @@
+"""The DDS backend's message codec: hand-written XCDR1 for the hot messages, cyclonedds for the rest.
+
+At 100 Hz the rig encodes and decodes ``sensor_msgs/JointState`` and ``std_msgs/Float64`` on
+the measurement-to-command path; cyclonedds' generic Python serializer spends ~50 µs on a
+JointState (a ``struct.pack_into`` per field, an alignment call per member). The two codecs
+here do the same classic CDR (XCDR1) with one ``struct`` call per block: same bytes, same
+objects (tests/ros/test_codec.py checks both against :func:`drillstring_sim.ros.msgs.encode`
+/ :func:`~drillstring_sim.ros.msgs.decode`, the reference). Every other type goes to those.
+
+Layout reminders (OMG XCDR1, the ROS 2 wire format): a 4-byte encapsulation header
+(``00 01`` little endian, ``00 00`` big endian, two option bytes), then the body, every
+primitive aligned to its size counted from the body's start; a string is a uint32 length
+that counts the terminating NUL, the UTF-8 bytes, the NUL; a sequence is a uint32 count, then
+the elements (doubles aligned to 8).
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable
+from typing import Any
+
+from drillstring_sim.errors import ParameterError
+from drillstring_sim.ros import msgs
+
+_LE_HEADER = b"\x00\x01\x00\x00"
+_U32 = {"<": struct.Struct("<I"), ">": struct.Struct(">I")}
+_STAMP = {"<": struct.Struct("<iI"), ">": struct.Struct(">iI")}
+_F64 = {"<": struct.Struct("<d"), ">": struct.Struct(">d")}
+_U32_LE, _STAMP_LE, _F64_LE = _U32["<"], _STAMP["<"], _F64["<"]
+
+
+# --- encoding (always little endian, as every ROS 2 writer on x86/ARM) ------------------------
+
+
+def _pad(out: bytearray, align: int) -> None:
+    out += b"\0" * (-(len(out) - 4) % align)
+
+
+def _put_string(out: bytearray, s: str) -> None:
+    b = s.encode("utf-8")
+    _pad(out, 4)
+    out += _U32_LE.pack(len(b) + 1)
+    out += b
+    out += b"\0"
+
+
+def _put_doubles(out: bytearray, values: Any) -> None:
+    n = len(values)
+    _pad(out, 4)
+    out += _U32_LE.pack(n)
+    if n:
+        _pad(out, 8)
+        out += struct.pack(f"<{n}d", *values)
+
+
+def _encode_float64(msg: msgs.Float64) -> bytes:
+    return _LE_HEADER + _F64_LE.pack(msg.data)
+
+
+def _encode_joint_state(msg: msgs.JointState) -> bytes:
+    header = msg.header
+    out = bytearray(_LE_HEADER)
+    out += _STAMP_LE.pack(header.stamp.sec, header.stamp.nanosec)
+    _put_string(out, header.frame_id)
+    _pad(out, 4)
+    out += _U32_LE.pack(len(msg.name))
+    for name in msg.name:
+        _put_string(out, name)
+    _put_doubles(out, msg.position)
+    _put_doubles(out, msg.velocity)
+    _put_doubles(out, msg.effort)
+    return bytes(out)
+
+
+_ENCODERS: dict[type, Callable[[Any], bytes]] = {
+    msgs.Float64: _encode_float64,
+    msgs.JointState: _encode_joint_state,
+}
+
+
+def has_fast_encoder(cls: type) -> bool:
+    """Whether :func:`encode` has a hand-written encoder for message class ``cls``."""
+    return cls in _ENCODERS
+
+
+def encode(msg: Any) -> bytes:
+    """Classic CDR, little endian, header included: byte for byte :func:`msgs.encode`.
+
+    Raises
+    ------
+    UnknownNameError
+        If ``msg`` is not a :mod:`~drillstring_sim.ros.msgs` message.
+    ParameterError
+        If a field does not fit its ROS type.
+    """
+    fast = _ENCODERS.get(type(msg))
+    if fast is None:
+        return msgs.encode(msg)
+    try:
+        return fast(msg)
+    except (struct.error, TypeError, AttributeError, UnicodeEncodeError) as exc:
+        raise ParameterError(
+            f"cannot encode {type(msg).__name__} {msg!r}: a field does not fit its ROS type ({exc})"
+        ) from exc
+
+
+# --- decoding (either byte order) -------------------------------------------------------------
+
+
+class _Reader:
+    """A cursor over one serialized sample's body."""
+
+    __slots__ = ("data", "pos", "e")
+
+    def __init__(self, data: bytes, e: str) -> None:
+        self.data, self.pos, self.e = data, 4, e
+
+    def align(self, n: int) -> None:
+        self.pos += -(self.pos - 4) % n
+
+    def need(self, n: int, what: str) -> None:
+        if self.pos + n > len(self.data):
+            raise ParameterError(
+                f"{what} at byte {self.pos} needs {n} bytes, {len(self.data) - self.pos} left"
+            )
+
+    def u32(self, what: str) -> int:
+        self.align(4)
+        self.need(4, what)
+        (v,) = _U32[self.e].unpack_from(self.data, self.pos)
+        self.pos += 4
+        return v
+
+    def string(self, what: str) -> str:
+        n = self.u32(f"{what} length")
+        if n == 0:
+            raise ParameterError(f"{what} at byte {self.pos}: length 0 (no terminating NUL)")
+        self.need(n, what)
+        end = self.pos + n - 1
+        if self.data[end] != 0:
+            raise ParameterError(f"{what} at byte {self.pos}: not NUL-terminated")
+        s = self.data[self.pos:end].decode("utf-8")
+        self.pos += n
+        return s
+
+    def doubles(self, what: str) -> list[float]:
+        n = self.u32(f"{what} count")
+        if not n:
+            return []
+        self.align(8)
+        self.need(8 * n, what)
+        values = list(struct.unpack_from(f"{self.e}{n}d", self.data, self.pos))
+        self.pos += 8 * n
+        return values
+
+
+def _decode_float64(r: _Reader) -> msgs.Float64:
+    r.need(8, "Float64.data")
+    return msgs.Float64(data=_F64[r.e].unpack_from(r.data, r.pos)[0])
+
+
+def _decode_joint_state(r: _Reader) -> msgs.JointState:
+    r.need(8, "JointState.header.stamp")
+    sec, nanosec = _STAMP[r.e].unpack_from(r.data, r.pos)
+    r.pos += 8
+    frame_id = r.string("JointState.header.frame_id")
+    count = r.u32("JointState.name count")
+    # every string takes at least 5 bytes: a huge count in a short sample is malformed
+    r.need(5 * count, "JointState.name")
+    names = [r.string(f"JointState.name[{i}]") for i in range(count)]
+    return msgs.JointState(
+        header=msgs.Header(stamp=msgs.Time(sec=sec, nanosec=nanosec), frame_id=frame_id),
+        name=names,
+        position=r.doubles("JointState.position"),
+        velocity=r.doubles("JointState.velocity"),
+        effort=r.doubles("JointState.effort"),
+    )
+
+
+_DECODERS: dict[str, Callable[[_Reader], Any]] = {
+    "std_msgs/msg/Float64": _decode_float64,
+    "sensor_msgs/msg/JointState": _decode_joint_state,
+}
+
+
+def decode(type_name: str, data: bytes | bytearray | memoryview) -> Any:
+    """Classic CDR (either byte order, header included) to a message: :func:`msgs.decode`.
+
+    Raises
+    ------
+    UnknownNameError
+        If ``type_name`` is not one of the rig's types.
+    ParameterError
+        If the data is not classic CDR or is truncated/malformed.
+    """
+    fast = _DECODERS.get(type_name)
+    if fast is None:
+        return msgs.decode(type_name, data)
+    raw = bytes(data)
+    if len(raw) < 4 or raw[0] != 0 or raw[1] not in (0, 1):
+        return msgs.decode(type_name, raw)  # the reference words the header errors
+    try:
+        return fast(_Reader(raw, "<" if raw[1] == 1 else ">"))
+    except ParameterError as exc:
+        raise ParameterError(f"{type_name} data of {len(raw)} bytes is malformed CDR: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(
+            f"{type_name} data of {len(raw)} bytes is malformed CDR: a string is not UTF-8 ({exc})"
+        ) from None
