@@ -2,23 +2,31 @@
 
 Runs, in one go and on the same machine:
 
-1. the floor: a raw Cyclone DDS ping-pong between two Python processes
+1. the latency floor: a raw Cyclone DDS ping-pong between two Python processes
    (``benchmarks/dds_pingpong.py``), round trip in microseconds, back to back and paced at
    one ping per 10 ms (the rig's rhythm: every round trip then starts from idle processes);
-2. the rig in ``wall`` mode for ``--seconds`` (default 60): ``drillstring-plant`` with a
-   1 ms physics step and a 10 ms publish period, ``drillstring-controller`` (PD law on),
-   both as separate processes on loopback.
+2. the deadline floor: a bare Python loop on 1 ms deadlines (``benchmarks/deadline_loop.py``)
+   for ``--seconds``, sleeping (as the default plant) and, for the tuned set-up, polling on
+   its CPU (as ``--busy-wait``): wakes more than a period late are the platform's misses;
+3. the rig in ``wall`` mode for ``--seconds`` (default 60) per set-up: ``drillstring-plant``
+   with a 1 ms physics step and a 10 ms publish period, ``drillstring-controller`` (PD law
+   on), separate processes on loopback.
 
-Reported: physics deadline misses (steps finishing after their real-time deadline),
-measurement-to-command latency p50/p99/max (the plant's clock: joint_states k written ->
-the command computed from it received), CPU per node (user + system time of each process
-over the run, from ``os.wait4``), and the ratio of the latency p99 to each floor's p99.
-Target: zero misses, latency p99 within 2x the floor's round-trip p99.
+   - ``default``: the nodes as they start with no options (the plant sleeps between steps);
+   - ``tuned``: plant ``--busy-wait --cpu LAST`` (its loop polls on the last CPU, its
+     middleware threads on the others), the controller process pinned to the other CPUs
+     (what ``taskset`` does).
+
+Reported: physics deadline misses (steps finishing after their real-time deadline) and how
+late steps started, measurement-to-command latency p50/p99/max (the plant's clock:
+joint_states k written -> the command computed from it received), CPU per node (user +
+system time of each process over the run, from ``os.wait4``), and the ratio of the latency
+p99 to each floor's p99. Target: zero misses, latency p99 within 2x the floor's p99.
 
 Usage::
 
     python benchmarks/bench_realtime.py --seconds 60
-    python benchmarks/bench_realtime.py --seconds 20 --json
+    python benchmarks/bench_realtime.py --seconds 20 --setups tuned --json
 """
 
 from __future__ import annotations
@@ -114,20 +122,29 @@ def run_paced_pingpong(period_s: float, samples: int, domain_id: int) -> dict:
             "max_us": rtt[-1]}
 
 
-def run_rig(seconds: float, domain_id: int, rt_priority: int = 0) -> dict:
-    """Run plant + controller in wall mode for ``seconds``; their figures as a dict."""
+def run_rig(seconds: float, domain_id: int, rt_priority: int = 0,
+            plant_flags: tuple[str, ...] = (), controller_flags: tuple[str, ...] = (),
+            controller_cpus: set[int] | None = None) -> dict:
+    """Run plant + controller in wall mode for ``seconds``; their figures as a dict.
+
+    ``plant_flags`` / ``controller_flags``: extra real-time options of each node (e.g.
+    ``--busy-wait``, ``--cpu 1``, ``--cpu-dma-latency 0``)."""
     env = _env(domain_id)
     with tempfile.TemporaryDirectory(prefix="bench-rt-") as tmp:
         stats = Path(tmp) / "plant.json"
-        ros = ["--rt-priority", str(rt_priority), "--ros-args", "--params-file", str(PAPER)]
+        ros = ["--ros-args", "--params-file", str(PAPER)]
+        prio = ["--rt-priority", str(rt_priority)]
         ctl = subprocess.Popen(
-            [sys.executable, "-m", "drillstring_control.nodes.controller", *ros,
-             "-p", "t_on:=0.0"], env=env, stderr=subprocess.DEVNULL)
+            [sys.executable, "-m", "drillstring_control.nodes.controller", *prio,
+             *controller_flags, *ros, "-p", "t_on:=0.0"], env=env, stderr=subprocess.DEVNULL)
+        if controller_cpus:  # what `taskset -p` does; threads started later inherit it
+            os.sched_setaffinity(ctl.pid, controller_cpus)
         t0 = time.monotonic()
         plant = subprocess.Popen(
             [sys.executable, "-m", "drillstring_sim.nodes.plant", "--time-mode", "wall",
              "--duration", repr(float(seconds)), "--wait-subscribers", "1", "--stats",
-             str(stats), *ros, "-p", "physics_step:=0.001", "-p", "publish_period:=0.01"],
+             str(stats), *prio, *plant_flags, *ros, "-p", "physics_step:=0.001",
+             "-p", "publish_period:=0.01"],
             env=env, stderr=subprocess.DEVNULL)
         code_p, cpu_p = _wait_rusage(plant, seconds + 60)
         wall = time.monotonic() - t0
@@ -140,6 +157,9 @@ def run_rig(seconds: float, domain_id: int, rt_priority: int = 0) -> dict:
     return {
         "seconds": seconds,
         "rt_priority": rt_priority,
+        "plant_flags": list(plant_flags),
+        "controller_flags": list(controller_flags),
+        "controller_cpus": sorted(controller_cpus) if controller_cpus else None,
         "physics_steps": steps,
         "samples": s["latency_samples"],
         "deadline_misses": s["overruns"],
@@ -148,6 +168,9 @@ def run_rig(seconds: float, domain_id: int, rt_priority: int = 0) -> dict:
         "latency_p50_us": s["latency_p50_us"],
         "latency_p99_us": s["latency_p99_us"],
         "latency_max_us": s["latency_max_us"],
+        "step_lateness_p50_us": s["step_lateness_p50_us"],
+        "step_lateness_p99_us": s["step_lateness_p99_us"],
+        "step_lateness_max_us": s["step_lateness_max_us"],
         # the plant process lives a little longer than the run (start-up, subscriber wait)
         "cpu_plant_percent": 100.0 * cpu_p / wall,
         "cpu_controller_percent": 100.0 * cpu_c / wall,
@@ -155,63 +178,108 @@ def run_rig(seconds: float, domain_id: int, rt_priority: int = 0) -> dict:
     }
 
 
-def format_table(floor: dict, paced: dict, rig: dict) -> str:
-    ratio = rig["latency_p99_us"] / floor["p99_us"]
-    ratio_paced = rig["latency_p99_us"] / paced["p99_us"]
+def run_deadline_loop(seconds: float, wait: str, cpu: int | None) -> dict:
+    """The bare 1 ms deadline loop (``deadline_loop.py``) in its own process."""
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "deadline_loop.py"),
+           "--seconds", repr(float(seconds)), "--wait", wait]
+    if cpu is not None:
+        cmd += ["--cpu", str(cpu)]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds + 60, check=True)
+    return json.loads(out.stdout)
+
+
+def tuned_cpus() -> tuple[int, set[int]] | None:
+    """Tuned set-up: the plant's loop on the last CPU, everything else on the others."""
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        return None
+    return cpus[-1], set(cpus[:-1])
+
+
+def format_table(floor: dict, paced: dict, platform: list[dict], rigs: list[dict]) -> str:
     rows = [
-        ("raw DDS ping-pong, back to back (floor)", f"{floor['p50_us']:.0f}",
-         f"{floor['p99_us']:.0f}", f"{floor['max_us']:.0f}"),
-        ("raw DDS ping-pong, one per 10 ms", f"{paced['p50_us']:.0f}", f"{paced['p99_us']:.0f}",
-         f"{paced['max_us']:.0f}"),
-        ("rig: joint_states -> table_torque", f"{rig['latency_p50_us']:.0f}",
-         f"{rig['latency_p99_us']:.0f}", f"{rig['latency_max_us']:.0f}"),
+        ("raw DDS ping-pong, back to back (floor)", floor["p50_us"], floor["p99_us"],
+         floor["max_us"]),
+        ("raw DDS ping-pong, one per 10 ms", paced["p50_us"], paced["p99_us"], paced["max_us"]),
     ]
+    rows += [(f"rig {r['label']}: joint_states -> table_torque", r["latency_p50_us"],
+              r["latency_p99_us"], r["latency_max_us"]) for r in rigs]
     w = max(len(r[0]) for r in rows)
     out = [f"{'latency (us)':<{w}}  {'p50':>7}  {'p99':>7}  {'max':>7}"]
-    out += [f"{a:<{w}}  {b:>7}  {c:>7}  {d:>7}" for a, b, c, d in rows]
-    out += [
-        "",
-        (f"wall mode, {rig['seconds']:g} s, 1 kHz physics / 100 Hz control, "
-         f"SCHED_FIFO {rig['rt_priority'] or 'off'}"),
-        f"physics deadline misses   {rig['deadline_misses']} of {rig['physics_steps']} steps",
-        f"commands received         {rig['commands']} (watchdog trips {rig['watchdog_trips']})",
-        (f"CPU plant / controller    {rig['cpu_plant_percent']:.1f} % / "
-         f"{rig['cpu_controller_percent']:.1f} % of one core"),
-        (f"latency p99 / floor p99   {ratio:.2f} back to back, {ratio_paced:.2f} paced "
-         "(target <= 2)"),
-        (f"target met                {rig['deadline_misses'] == 0 and ratio <= 2.0} "
-         f"(back-to-back floor), {rig['deadline_misses'] == 0 and ratio_paced <= 2.0} (paced)"),
-    ]
+    out += [f"{a:<{w}}  {b:>7.0f}  {c:>7.0f}  {d:>7.0f}" for a, b, c, d in rows]
+    lines = [(f"bare loop, {f['wait']}", f["misses"], f["lateness_p50_us"],
+              f["lateness_p99_us"], f["lateness_max_us"]) for f in platform]
+    lines += [(f"rig {r['label']}", r["deadline_misses"], r["step_lateness_p50_us"],
+               r["step_lateness_p99_us"], r["step_lateness_max_us"]) for r in rigs]
+    steps = platform[0]["steps"]
+    out += ["", (f"1 ms deadlines, {platform[0]['seconds']:g} s = {steps} steps each; "
+                 "lateness = how late a step started (us)")]
+    out.append(f"{'':<{w}}  {'misses':>7}  {'p50':>7}  {'p99':>7}  {'max':>7}")
+    out += [f"{a:<{w}}  {b:>7}  {c:>7.0f}  {d:>7.0f}  {e:>7.0f}" for a, b, c, d, e in lines]
+    out.append("")
+    for r in rigs:
+        ratio = r["latency_p99_us"] / floor["p99_us"]
+        ratio_paced = r["latency_p99_us"] / paced["p99_us"]
+        flags = " ".join(r["plant_flags"]) or "no options"
+        out += [
+            (f"rig {r['label']}: {flags} (plant), "
+             f"controller on CPUs {r['controller_cpus'] or 'any'}"),
+            (f"  commands {r['commands']} (watchdog trips {r['watchdog_trips']}), CPU plant / "
+             f"controller {r['cpu_plant_percent']:.1f} % / {r['cpu_controller_percent']:.1f} %"),
+            (f"  latency p99 / floor p99: {ratio:.2f} back to back, {ratio_paced:.2f} paced "
+             f"(target <= 2); misses {r['deadline_misses']} (target 0)"),
+        ]
     return "\n".join(out)
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--seconds", type=float, default=60.0, help="rig run length (default 60)")
+    p.add_argument("--seconds", type=float, default=60.0,
+                   help="length of each rig run and bare loop (default 60)")
     p.add_argument("--pingpong-samples", type=int, default=3000)
     p.add_argument("--paced-samples", type=int, default=1000, help="paced floor: 10 ms apart")
+    p.add_argument("--setups", choices=("default", "tuned", "both"), default="both",
+                   help="rig set-ups to run (default both)")
     p.add_argument("--rt-priority", type=int, default=0, metavar="N",
-                   help="run plant and controller with SCHED_FIFO priority N (default 0: off)")
+                   help="default set-up: run plant and controller with SCHED_FIFO priority N")
+    p.add_argument("--cpu-dma-latency", type=int, metavar="US",
+                   help="tuned set-up: the plant also holds /dev/cpu_dma_latency at US µs")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = p.parse_args(argv)
     if not args.seconds > 0:
         p.error("--seconds must be > 0")
-    base = random.SystemRandom().randint(201, 230)
+    tuned = tuned_cpus()
+    if args.setups != "default" and tuned is None:
+        p.error("the tuned set-up needs at least 2 CPUs")
+    base = random.SystemRandom().randint(201, 220)
     try:
         floor = run_pingpong(args.pingpong_samples, 200, domain_id=base)
-        paced = run_paced_pingpong(0.01, args.paced_samples, base + 2)
-        rig = run_rig(args.seconds, base + 1, args.rt_priority)
-    except (RuntimeError, ValueError) as e:
+        paced = run_paced_pingpong(0.01, args.paced_samples, base + 1)
+        platform = [run_deadline_loop(args.seconds, "sleep", None)]
+        rigs = []
+        if args.setups in ("default", "both"):
+            r = run_rig(args.seconds, base + 2, args.rt_priority)
+            r["label"] = "default" if not args.rt_priority else f"fifo{args.rt_priority}"
+            rigs.append(r)
+        if args.setups in ("tuned", "both"):
+            loop_cpu, others = tuned
+            platform.append(run_deadline_loop(args.seconds, "busy", loop_cpu))
+            flags = ("--busy-wait", "--cpu", str(loop_cpu))
+            if args.cpu_dma_latency is not None:
+                flags += ("--cpu-dma-latency", str(args.cpu_dma_latency))
+            r = run_rig(args.seconds, base + 3, 0, flags, (), others)
+            r["label"] = "tuned"
+            rigs.append(r)
+    except (RuntimeError, ValueError, subprocess.SubprocessError) as e:
         print(f"bench_realtime: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return 130
     if args.json:
-        print(json.dumps({"floor": floor, "floor_paced": paced, "rig": rig,
-                          "p99_ratio": rig["latency_p99_us"] / floor["p99_us"],
-                          "p99_ratio_paced": rig["latency_p99_us"] / paced["p99_us"]}, indent=2))
+        print(json.dumps({"floor": floor, "floor_paced": paced, "platform": platform,
+                          "rigs": rigs}, indent=2))
     else:
-        print(format_table(floor, paced, rig))
+        print(format_table(floor, paced, platform, rigs))
     return 0
 
 

@@ -41,10 +41,10 @@ from drillstring_sim.nodes._clock import SimClock
 from drillstring_sim.nodes._node_main import (
     Stopper,
     run_node,
-    set_rt_priority,
     setup_logging,
     startup,
 )
+from drillstring_sim.nodes._realtime import RealtimeSetup, add_realtime_arguments
 from drillstring_sim.nodes._ros_args import parse_ros_args, split_generic
 from drillstring_sim.scenario import CONTROLLER_NODE
 
@@ -61,8 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", metavar="NAME", choices=CONTROLLERS,
                    help="control law (overrides the controller parameter): "
                    + ", ".join(CONTROLLERS))
-    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
-                   help="run with SCHED_FIFO priority N (1..99; needs the privilege); 0 = off")
+    add_realtime_arguments(p, busy_wait_help=(
+        "poll for measurements instead of sleeping on them, so no wake-up of this process "
+        "sits between a measurement and its command (costs a whole CPU)"))
     return p
 
 
@@ -133,10 +134,11 @@ class ControllerNode:
             self.pub_state.publish(self.msgs.Float64MultiArray(layout=self._layout,
                                                                data=out.as_array()))
 
-    def spin(self, stopper: Stopper) -> None:
+    def spin(self, stopper: Stopper, busy_wait: bool = False) -> None:
         spin = self.transport.spin_once
+        timeout = 0.0 if busy_wait else 0.5
         while not stopper.stopped:
-            spin(0.5)
+            spin(timeout)
             if self.pending_js:
                 spin(0.0)  # anything that arrived with the measurement, enable included
                 self._process()
@@ -162,17 +164,24 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     log = setup_logging(node_name)
     from drillstring_sim.ros.transport import create_transport
 
-    set_rt_priority(args.rt_priority, log)
-    transport = startup(lambda: create_transport(args.backend))
+    rt = startup(lambda: RealtimeSetup(args, log))
+    try:
+        rt.before_transport()
+        transport = startup(lambda: create_transport(args.backend))
+    except BaseException:
+        rt.close()
+        raise
     stopper.on_stop(transport.interrupt)
     try:
+        rt.after_transport()
         node = transport.create_node(node_name, namespace)
         cn = ControllerNode(ControllerCore(ctrl, coupling), node, bool(generic.get("use_sim_time")), log)
         log.info("%s in %s: %r, backend %s", node_name, namespace, ctrl, transport.backend)
-        cn.spin(stopper)
+        cn.spin(stopper, busy_wait=args.busy_wait)
         log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))
     finally:
         transport.close()
+        rt.close()
     return 0
 
 

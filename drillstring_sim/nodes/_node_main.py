@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
 import signal
 import sys
 from collections.abc import Callable
@@ -81,20 +80,3 @@ def startup(fn: Callable[[], Any]) -> Any:
         raise
     except (DrillStringError, ValueError, OSError) as e:
         raise StartupError(str(e)) from None
-
-
-def set_rt_priority(priority: int, log: logging.Logger) -> bool:
-    """Ask for SCHED_FIFO at ``priority`` (1..99) for this process, before the transport starts
-    (Cyclone's threads inherit it). 0 leaves the scheduler alone. Without the privilege this is
-    a warning, not an error: the node runs, with more deadline misses under load."""
-    if priority == 0:
-        return False
-    if not 1 <= priority <= 99:
-        raise StartupError(f"--rt-priority {priority}: must be 0 (off) or 1..99")
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (PermissionError, OSError, AttributeError) as e:
-        log.warning("--rt-priority %d: cannot switch to SCHED_FIFO (%s); running unprioritised",
-                    priority, e)
-        return False
-    return True

@@ -28,15 +28,16 @@ from typing import Any
 
 from drillstring_sim import topics
 from drillstring_sim.nodes._clock import TIME_MODES, PacedClock, check_rate
+from drillstring_sim.nodes._latency import LatencyHistogram
 from drillstring_sim.nodes._node_main import (
     StartupError,
     Stopper,
     run_node,
-    set_rt_priority,
     setup_logging,
     startup,
 )
 from drillstring_sim.nodes._plant_node_core import PlantNodeCore
+from drillstring_sim.nodes._realtime import RealtimeSetup, add_realtime_arguments
 from drillstring_sim.nodes._ros_args import parse_ros_args, split_generic
 from drillstring_sim.plant_config import plant_config_from_params
 from drillstring_sim.recording import efforts, joint_state
@@ -70,10 +71,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--diagnostics-period", type=float, default=1.0, metavar="S",
                    help="node seconds between /diagnostics messages (default 1)")
     p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
-    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
-                   help="run with SCHED_FIFO priority N (1..99; needs the privilege); 0 = off")
     p.add_argument("--stats", metavar="FILE.json",
-                   help="write counters and command latencies here at exit")
+                   help="write counters, step lateness and command latencies here at exit")
+    add_realtime_arguments(p, busy_wait_help=(
+        "wall/sim: between steps, poll for messages until the next deadline instead of "
+        "sleeping, so no OS timer wake-up sits on the deadline path (costs a whole CPU)"))
     return p
 
 
@@ -115,7 +117,10 @@ class PlantNode:
         self.commands_since_sample = 0
         self.acks: set[str] = set()
         self.awaiting: float | None = None  # perf_counter when the unanswered sample went out
-        self.latencies_us: list[float] = []
+        #: joint_states k written -> the command computed from it received, µs
+        self.latency = LatencyHistogram()
+        #: wall/sim: how late each step's computation started after its deadline, µs
+        self.lateness = LatencyHistogram()
         self.diag_ns = s_to_ns(args.diagnostics_period)
         self._next_diag = 0
 
@@ -123,7 +128,7 @@ class PlantNode:
 
     def _on_torque(self, msg: Any) -> None:
         if self.awaiting is not None:
-            self.latencies_us.append((time.perf_counter() - self.awaiting) * 1e6)
+            self.latency.record((time.perf_counter() - self.awaiting) * 1e6)
             self.awaiting = None
         self.commands_since_sample += 1
         self.core.on_torque(msg.data)
@@ -172,7 +177,10 @@ class PlantNode:
 
     def _extra(self) -> dict[str, str]:
         dropped = self.sub_tq.invalid_count + self.sub_wob.invalid_count
-        return {"dropped_samples": str(dropped), "time_mode": self.args.time_mode}
+        extra = {"dropped_samples": str(dropped), "time_mode": self.args.time_mode}
+        if self.lateness.count:  # wall/sim: how late the latest-starting step started
+            extra["step_lateness_max_us"] = f"{self.lateness.max_us:.0f}"
+        return extra
 
     # --- running ----------------------------------------------------------------------------
 
@@ -245,23 +253,37 @@ class PlantNode:
             k += 1
             core.advance(k * core.period_ns)
 
+    def _poll_until(self, deadline: float) -> None:
+        """``--busy-wait``: take messages as they come until ``deadline``, never sleeping."""
+        spin, now, stopper = self.transport.spin_once, time.monotonic, self.stopper
+        while now() < deadline and not stopper.stopped:
+            spin(0.0)
+
     def _run_paced(self) -> None:
         core, end_k = self.core, self._end_k()
         rate = self.args.rate if self.args.time_mode == "sim" else 1.0
         per_sample = core.period_ns // core.step_ns
-        clock = PacedClock(rate)
-        self.clock = clock
+        wait = self._poll_until if self.args.busy_wait else self.transport.spin_until
+        now, lateness = time.monotonic, self.lateness
         i = 0
         self.publish_sample()
+        # node time 0 is when sample 0 is out: the first write (lazy set-up in the middleware)
+        # must not eat the first step's budget
+        clock = PacedClock(rate)
+        self.clock = clock
+        start = clock.origin
         while not self.stopper.stopped:
             if end_k is not None and i >= end_k * per_sample:
                 break
+            # step i+1 is computed from its start time on and must be ready by its deadline
+            lateness.record((now() - start) * 1e6)
             core.apply_inputs()
             core.advance((i + 1) * core.step_ns)
             deadline = clock.deadline((i + 1) * core.step_ns)
-            if time.monotonic() > deadline:
+            if now() > deadline:
                 core.count_overrun()
-            self.transport.spin_until(deadline)
+            wait(deadline)
+            start = deadline
             i += 1
             if i % per_sample == 0:
                 self.publish_sample()
@@ -270,21 +292,13 @@ class PlantNode:
             self.transport.spin_until(time.monotonic() + min(0.05, core.cfg.publish_period / rate))
 
     def stats(self) -> dict[str, Any]:
-        lat = sorted(self.latencies_us)
-
-        def pct(q: float) -> float | None:  # nearest rank
-            if not lat:
-                return None
-            return lat[min(len(lat) - 1, max(0, math.ceil(q / 100 * len(lat)) - 1))]
-
         return {
             "time_mode": self.args.time_mode,
+            "busy_wait": bool(self.args.busy_wait),
             "t_end": self.core.t_ns / 1e9,
             **self.core.counts,
-            "latency_samples": len(lat),
-            "latency_p50_us": pct(50),
-            "latency_p99_us": pct(99),
-            "latency_max_us": lat[-1] if lat else None,
+            **self.latency.summary("latency"),
+            **self.lateness.summary("step_lateness"),
             "dropped_samples": self.sub_tq.invalid_count + self.sub_wob.invalid_count,
         }
 
@@ -307,6 +321,9 @@ def _config(args: argparse.Namespace, params: dict[str, Any], node_name: str):
                 f"({cfg.publish_period!r} s)"
             )
     check_rate(args.rate)
+    if args.busy_wait and args.time_mode == "lockstep":
+        raise StartupError("--busy-wait paces wall and sim time; lockstep has no deadlines "
+                           "to wait for")
     if args.lockstep_peers < 0:
         raise StartupError(f"--lockstep-peers {args.lockstep_peers}: must be >= 0")
     if not args.lockstep_timeout > 0:
@@ -325,10 +342,16 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     log = setup_logging(node_name)
     from drillstring_sim.ros.transport import create_transport
 
-    set_rt_priority(args.rt_priority, log)
-    transport = startup(lambda: create_transport(args.backend))
+    rt = startup(lambda: RealtimeSetup(args, log))
+    try:
+        rt.before_transport()
+        transport = startup(lambda: create_transport(args.backend))
+    except BaseException:
+        rt.close()
+        raise
     stopper.on_stop(transport.interrupt)
     try:
+        rt.after_transport()
         node = transport.create_node(node_name, namespace)
         plant = PlantNode(PlantNodeCore(cfg, node_name=node_name), node, args, stopper, log)
         log.info("%s in %s: %s mode, physics step %g s, publish period %g s, backend %s",
@@ -342,6 +365,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
                  ", ".join(f"{k} {v}" for k, v in plant.core.counts.items()))
     finally:
         transport.close()
+        rt.close()
     return 0
 
 

@@ -111,7 +111,7 @@ def encode(msg: Any) -> bytes:
 class _Reader:
     """A cursor over one serialized sample's body."""
 
-    __slots__ = ("data", "pos", "e")
+    __slots__ = ("data", "e", "pos")
 
     def __init__(self, data: bytes, e: str) -> None:
         self.data, self.pos, self.e = data, 4, e

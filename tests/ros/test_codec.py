@@ -82,7 +82,7 @@ def test_float64_round_trip(x):
     data = codec.encode(m)
     assert data == msgs.encode(m) == bytes(TS.serialize_cdr(RB[F64](data=x), F64))
     back = codec.decode(F64, data).data
-    assert back == x or (x != x and back != back)  # NaN stays NaN
+    assert struct.pack("<d", back) == struct.pack("<d", x)  # NaN payloads and -0.0 included
     big = bytes(TS.serialize_cdr(RB[F64](data=x), F64, little_endian=False))
     assert struct.pack("<d", codec.decode(F64, big).data) == struct.pack("<d", x)
 

@@ -332,10 +332,6 @@ class DdsTransport(Transport):
         ``True`` to use Cyclone's network defaults instead of loopback-only discovery
         (default: ``$DRILLSTRING_DDS_NETWORK``); a set ``CYCLONEDDS_URI`` always wins.
         See :mod:`drillstring_sim.ros.dds.config`.
-    spin_slack_s : float
-        The last ``spin_slack_s`` (s) before a :meth:`spin_until` deadline are polled
-        instead of slept. The OS wakes a sleeping thread 0.1-0.4 ms late on the development
-        VM (the same for ``time.sleep``); polling trades CPU for punctuality. Default 0.
 
     Attributes
     ----------
@@ -352,11 +348,7 @@ class DdsTransport(Transport):
         domain_id: int | None = None,
         *,
         network: bool | None = None,
-        spin_slack_s: float = 0.0,
     ) -> None:
-        if not 0.0 <= spin_slack_s <= 0.01:
-            raise ParameterError(f"spin_slack_s {spin_slack_s!r}: must be in 0..0.01 s")
-        self._slack_ns = int(spin_slack_s * 1e9)
         self.domain_id = resolve_domain_id(domain_id)
         self.config = config.ensure_domain(self.domain_id, network=network)
         try:
@@ -435,13 +427,12 @@ class DdsTransport(Transport):
                 count += sub._drain()
         return count
 
-    def _wait(self, deadline: float, slack_ns: int) -> int | None:
+    def _wait(self, deadline: float) -> int | None:
         """Wait for data until ``deadline``: callbacks run, or None once interrupted/expired."""
         remaining_ns = int((deadline - time.monotonic()) * 1e9)
         if remaining_ns <= 0:
             return None
-        # within the slack, wait(0) only polls
-        if not self._waitset.wait(min(max(remaining_ns - slack_ns, 0), _MAX_WAIT_NS)):
+        if not self._waitset.wait(min(remaining_ns, _MAX_WAIT_NS)):
             return 0
         # the guard condition is the interrupt flag itself: take() reads and resets it, so an
         # interrupt() racing with the wake-up is neither lost nor left set
@@ -456,7 +447,7 @@ class DdsTransport(Transport):
             return count
         deadline = time.monotonic() + timeout_s
         while not count:  # a data-less sample (writer gone) wakes the wait but runs nothing
-            ran = self._wait(deadline, 0)
+            ran = self._wait(deadline)
             if ran is None:
                 break
             count += ran
@@ -464,9 +455,9 @@ class DdsTransport(Transport):
 
     def spin_until(self, deadline: float) -> int:
         self._check_open()
-        wait, slack_ns = self._wait, self._slack_ns
+        wait = self._wait
         count = self._dispatch()
-        while (ran := wait(deadline, slack_ns)) is not None:
+        while (ran := wait(deadline)) is not None:
             count += ran
         return count
 
