@@ -17,8 +17,9 @@ Runs, in one go and on the same machine:
      middleware threads on the others), the controller process pinned to the other CPUs
      (what ``taskset`` does).
 
-Reported: physics deadline misses (steps finishing after their real-time deadline) and how
-late steps started, measurement-to-command latency p50/p99/max (the plant's clock:
+Reported: physics deadline misses (steps finishing after their real-time deadline), the
+stalls they came in (a run of consecutive misses is one stall: the loop catches up), how late
+steps started, measurement-to-command latency p50/p99/max (the plant's clock:
 joint_states k written -> the command computed from it received), CPU per node (user +
 system time of each process over the run, from ``os.wait4``), and the ratio of the latency
 p99 to each floor's p99. Target: zero misses, latency p99 within 2x the floor's p99.
@@ -163,6 +164,7 @@ def run_rig(seconds: float, domain_id: int, rt_priority: int = 0,
         "physics_steps": steps,
         "samples": s["latency_samples"],
         "deadline_misses": s["overruns"],
+        "miss_incidents": s["overrun_incidents"],
         "watchdog_trips": s["watchdog_trips"],
         "commands": s["commands"],
         "latency_p50_us": s["latency_p50_us"],
@@ -207,15 +209,18 @@ def format_table(floor: dict, paced: dict, platform: list[dict], rigs: list[dict
     w = max(len(r[0]) for r in rows)
     out = [f"{'latency (us)':<{w}}  {'p50':>7}  {'p99':>7}  {'max':>7}"]
     out += [f"{a:<{w}}  {b:>7.0f}  {c:>7.0f}  {d:>7.0f}" for a, b, c, d in rows]
-    lines = [(f"bare loop, {f['wait']}", f["misses"], f["lateness_p50_us"],
-              f["lateness_p99_us"], f["lateness_max_us"]) for f in platform]
-    lines += [(f"rig {r['label']}", r["deadline_misses"], r["step_lateness_p50_us"],
-               r["step_lateness_p99_us"], r["step_lateness_max_us"]) for r in rigs]
+    lines = [(f"bare loop, {f['wait']}", f["misses"], f["miss_incidents"],
+              f["lateness_p50_us"], f["lateness_p99_us"], f["lateness_max_us"])
+             for f in platform]
+    lines += [(f"rig {r['label']}", r["deadline_misses"], r["miss_incidents"],
+               r["step_lateness_p50_us"], r["step_lateness_p99_us"], r["step_lateness_max_us"])
+              for r in rigs]
     steps = platform[0]["steps"]
     out += ["", (f"1 ms deadlines, {platform[0]['seconds']:g} s = {steps} steps each; "
                  "lateness = how late a step started (us)")]
-    out.append(f"{'':<{w}}  {'misses':>7}  {'p50':>7}  {'p99':>7}  {'max':>7}")
-    out += [f"{a:<{w}}  {b:>7}  {c:>7.0f}  {d:>7.0f}  {e:>7.0f}" for a, b, c, d, e in lines]
+    out.append(f"{'':<{w}}  {'misses':>7}  {'stalls':>7}  {'p50':>7}  {'p99':>7}  {'max':>7}")
+    out += [f"{a:<{w}}  {b:>7}  {i:>7}  {c:>7.0f}  {d:>7.0f}  {e:>7.0f}"
+            for a, b, i, c, d, e in lines]
     out.append("")
     for r in rigs:
         ratio = r["latency_p99_us"] / floor["p99_us"]
@@ -227,7 +232,8 @@ def format_table(floor: dict, paced: dict, platform: list[dict], rigs: list[dict
             (f"  commands {r['commands']} (watchdog trips {r['watchdog_trips']}), CPU plant / "
              f"controller {r['cpu_plant_percent']:.1f} % / {r['cpu_controller_percent']:.1f} %"),
             (f"  latency p99 / floor p99: {ratio:.2f} back to back, {ratio_paced:.2f} paced "
-             f"(target <= 2); misses {r['deadline_misses']} (target 0)"),
+             f"(target <= 2); misses {r['deadline_misses']} in {r['miss_incidents']} stalls "
+             "(target 0)"),
         ]
     return "\n".join(out)
 

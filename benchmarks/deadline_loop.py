@@ -33,6 +33,7 @@ def run(seconds: float, period_s: float, busy: bool) -> dict:
     steps = round(seconds / period_s)
     late = LatencyHistogram()
     now = time.monotonic
+    incidents, was_missed = 0, False
     origin = now()
     for k in range(1, steps + 1):
         deadline = origin + k * period_s
@@ -43,13 +44,18 @@ def run(seconds: float, period_s: float, busy: bool) -> dict:
             remaining = deadline - now()
             if remaining > 0:
                 time.sleep(remaining)
-        late.record((now() - deadline) * 1e6)
+        lateness = now() - deadline
+        late.record(lateness * 1e6)
+        missed = lateness >= period_s
+        incidents += missed and not was_missed
+        was_missed = missed
     return {
         "wait": "busy" if busy else "sleep",
         "seconds": seconds,
         "steps": steps,
         # late by a whole period or more: no step of any length would have been on time
         "misses": late.count_above(period_s * 1e6),
+        "miss_incidents": incidents,  # runs of consecutive misses: one stall each
         **late.summary("lateness"),
     }
 

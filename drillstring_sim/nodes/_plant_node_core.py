@@ -35,6 +35,7 @@ COUNTERS = (
     "watchdog_trips",
     "missed_commands",
     "overruns",
+    "overrun_incidents",
 )
 
 
@@ -155,9 +156,14 @@ class PlantNodeCore:
         """Lockstep: the command for the current sample did not arrive in time."""
         self.counts["missed_commands"] += 1
 
-    def count_overrun(self) -> None:
-        """Real-time mode: a step finished after its deadline."""
+    def count_overrun(self, *, after_overrun: bool = False) -> None:
+        """Real-time mode: a step finished after its deadline.
+
+        ``after_overrun``: the step before was late too. A stall of n periods makes n late
+        steps (the loop catches up) but one incident: ``overrun_incidents`` counts those."""
         self.counts["overruns"] += 1
+        if not after_overrun:
+            self.counts["overrun_incidents"] += 1
 
     # --- stepping ---------------------------------------------------------------------------
 

@@ -272,6 +272,7 @@ class PlantNode:
         clock = PacedClock(rate)
         self.clock = clock
         start = clock.origin
+        was_late = False
         while not self.stopper.stopped:
             if end_k is not None and i >= end_k * per_sample:
                 break
@@ -280,8 +281,10 @@ class PlantNode:
             core.apply_inputs()
             core.advance((i + 1) * core.step_ns)
             deadline = clock.deadline((i + 1) * core.step_ns)
-            if now() > deadline:
-                core.count_overrun()
+            late = now() > deadline
+            if late:
+                core.count_overrun(after_overrun=was_late)
+            was_late = late
             wait(deadline)
             start = deadline
             i += 1

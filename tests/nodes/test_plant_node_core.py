@@ -128,6 +128,14 @@ def test_lockstep_counters_and_diagnostics_keys():
         "mode", "watchdog", "sim_time", "torque_applied", "torque_commanded", "wob"]
 
 
+def test_a_stall_of_several_steps_is_one_overrun_incident():
+    c = core()
+    for after in (False, True, True, False, True):  # stall of 3 steps, then one of 2
+        c.count_overrun(after_overrun=after)
+    assert c.counts["overruns"] == 5 and c.counts["overrun_incidents"] == 2
+    assert c.diagnostics().as_dict()["overrun_incidents"] == "2"
+
+
 def test_the_core_steps_exactly_like_plant_core():
     c = core(watchdog_timeout=100.0)
     ref = PlantCore(c.cfg)

@@ -162,6 +162,8 @@ def test_busy_waiting_plant_keeps_its_deadlines_and_the_loop(controller_flags, n
     assert s["commands"] >= 195 and s["watchdog_trips"] == 0  # 201 samples, a few in flight
     assert s["latency_samples"] >= 195 and 0 < s["latency_p50_us"] <= s["latency_p99_us"]
     assert math.isfinite(s["step_lateness_max_us"])
+    assert s["overrun_incidents"] <= s["overruns"]
+    assert (s["overruns"] == 0) == (s["overrun_incidents"] == 0)
     assert ctl.stop() == 0, ctl.output()
 
 
