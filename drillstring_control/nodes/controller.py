@@ -40,11 +40,12 @@ from drillstring_sim import topics
 from drillstring_sim.nodes._clock import SimClock
 from drillstring_sim.nodes._node_main import (
     Stopper,
+    node_transport,
     run_node,
     setup_logging,
     startup,
 )
-from drillstring_sim.nodes._realtime import RealtimeSetup, add_realtime_arguments
+from drillstring_sim.nodes._realtime import add_realtime_arguments
 from drillstring_sim.nodes._ros_args import parse_ros_args, split_generic
 from drillstring_sim.scenario import CONTROLLER_NODE
 
@@ -162,26 +163,12 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
 
     ctrl, coupling, generic = startup(config)
     log = setup_logging(node_name)
-    from drillstring_sim.ros.transport import create_transport
-
-    rt = startup(lambda: RealtimeSetup(args, log))
-    try:
-        rt.before_transport()
-        transport = startup(lambda: create_transport(args.backend))
-    except BaseException:
-        rt.close()
-        raise
-    stopper.on_stop(transport.interrupt)
-    try:
-        rt.after_transport()
+    with node_transport(args, log, stopper) as transport:
         node = transport.create_node(node_name, namespace)
         cn = ControllerNode(ControllerCore(ctrl, coupling), node, bool(generic.get("use_sim_time")), log)
         log.info("%s in %s: %r, backend %s", node_name, namespace, ctrl, transport.backend)
         cn.spin(stopper, busy_wait=args.busy_wait)
         log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))
-    finally:
-        transport.close()
-        rt.close()
     return 0
 
 

@@ -11,7 +11,7 @@ import contextlib
 import logging
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from drillstring_sim.errors import DrillStringError
@@ -80,3 +80,31 @@ def startup(fn: Callable[[], Any]) -> Any:
         raise
     except (DrillStringError, ValueError, OSError) as e:
         raise StartupError(str(e)) from None
+
+
+@contextlib.contextmanager
+def node_transport(args: Any, log: logging.Logger, stopper: Stopper) -> Iterator[Any]:
+    """The transport of a node's run (``args.backend``) inside its real-time set-up
+    (:class:`~drillstring_sim.nodes._realtime.RealtimeSetup`; ``args`` carries the options of
+    :func:`~drillstring_sim.nodes._realtime.add_realtime_arguments`).
+
+    Priority, middleware CPUs and the PM QoS request come before the transport starts (its
+    threads inherit them), the loop's CPU after; a stop request interrupts the transport's
+    spin; on the way out the transport closes, then the PM QoS request ends. Invalid options
+    and a transport that cannot start are start-up errors (exit status 2).
+    """
+    from drillstring_sim.nodes._realtime import RealtimeSetup
+    from drillstring_sim.ros.transport import create_transport
+
+    rt = startup(lambda: RealtimeSetup(args, log))
+    try:
+        rt.before_transport()
+        transport = startup(lambda: create_transport(args.backend))
+        try:
+            stopper.on_stop(transport.interrupt)
+            rt.after_transport()
+            yield transport
+        finally:
+            transport.close()
+    finally:
+        rt.close()

@@ -243,3 +243,4 @@ class RealtimeSetup:
     def close(self) -> None:
         if self.latency is not None:
             self.latency.close()
+

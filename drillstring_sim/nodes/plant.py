@@ -32,12 +32,13 @@ from drillstring_sim.nodes._latency import LatencyHistogram
 from drillstring_sim.nodes._node_main import (
     StartupError,
     Stopper,
+    node_transport,
     run_node,
     setup_logging,
     startup,
 )
 from drillstring_sim.nodes._plant_node_core import PlantNodeCore
-from drillstring_sim.nodes._realtime import RealtimeSetup, add_realtime_arguments
+from drillstring_sim.nodes._realtime import add_realtime_arguments
 from drillstring_sim.nodes._ros_args import parse_ros_args, split_generic
 from drillstring_sim.plant_config import plant_config_from_params
 from drillstring_sim.recording import efforts, joint_state
@@ -343,18 +344,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     namespace = ra.namespace or topics.DEFAULT_NAMESPACE
     cfg = startup(lambda: _config(args, ra.parameters(node_name, namespace), node_name))
     log = setup_logging(node_name)
-    from drillstring_sim.ros.transport import create_transport
-
-    rt = startup(lambda: RealtimeSetup(args, log))
-    try:
-        rt.before_transport()
-        transport = startup(lambda: create_transport(args.backend))
-    except BaseException:
-        rt.close()
-        raise
-    stopper.on_stop(transport.interrupt)
-    try:
-        rt.after_transport()
+    with node_transport(args, log, stopper) as transport:
         node = transport.create_node(node_name, namespace)
         plant = PlantNode(PlantNodeCore(cfg, node_name=node_name), node, args, stopper, log)
         log.info("%s in %s: %s mode, physics step %g s, publish period %g s, backend %s",
@@ -366,9 +356,6 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
                 json.dump(plant.stats(), f, indent=2)
         log.info("stopped at t = %.3f s: %s", plant.core.t_ns / 1e9,
                  ", ".join(f"{k} {v}" for k, v in plant.core.counts.items()))
-    finally:
-        transport.close()
-        rt.close()
     return 0
 
 

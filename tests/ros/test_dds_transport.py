@@ -151,6 +151,9 @@ with create_transport("dds") as transport:
         js.publish(msgs.JointState(
             header=msgs.Header(stamp=msgs.stamp(100.0 + i * 0.001), frame_id="rig"),
             name=["rotary_table", "bit"], position=[0.5 * i, -0.25], velocity=[5.0, 0.0]))
+        # keep last 10: a burst of 20 could lose a sample for good if it needed a resend
+        vel.wait_for_acks(5.0)
+        js.wait_for_acks(5.0)
     say(sent=20)
     sys.stdin.readline()
 """
