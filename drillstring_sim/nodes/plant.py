@@ -347,9 +347,9 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     with node_transport(args, log, stopper) as transport:
         node = transport.create_node(node_name, namespace)
         plant = PlantNode(PlantNodeCore(cfg, node_name=node_name), node, args, stopper, log)
-        log.info("%s in %s: %s mode, physics step %g s, publish period %g s, backend %s",
-                 node_name, namespace, args.time_mode, cfg.physics_step, cfg.publish_period,
-                 transport.backend)
+        log.info("%s in %s: %s mode%s, physics step %g s, publish period %g s, backend %s",
+                 node_name, namespace, args.time_mode, ", busy-waiting" if args.busy_wait else "",
+                 cfg.physics_step, cfg.publish_period, transport.backend)
         plant.run()
         if args.stats:
             with open(args.stats, "w", encoding="utf-8") as f:

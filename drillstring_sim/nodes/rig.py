@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import shlex
 import sys
 import tempfile
 import time
@@ -78,8 +79,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save-result", metavar="FILE.npz",
                    help="save what the launcher received (samples, commands) as arrays")
     p.add_argument("--startup-timeout", type=float, default=30.0, metavar="S")
+    p.add_argument("--plant-args", default="", metavar="'ARGS'",
+                   help="more options for drillstring-plant, one string (e.g. '--busy-wait "
+                   "--cpu 1' in wall mode)")
+    p.add_argument("--controller-args", default="", metavar="'ARGS'",
+                   help="more options for drillstring-controller, one string")
     p.add_argument("-q", "--quiet", action="store_true", help="no metrics summary")
     return p
+
+
+def _node_args(option: str, text: str) -> list[str]:
+    """``--plant-args`` / ``--controller-args`` split as a shell would."""
+    try:
+        return shlex.split(text)
+    except ValueError as e:
+        raise StartupError(f"{option} {text!r}: {e}") from None
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
@@ -93,6 +107,8 @@ def _scenario(args: argparse.Namespace) -> Scenario:
     if s_to_ns(sc.duration) % period_ns:
         raise StartupError(f"duration = {sc.duration!r} s: must be a whole number of publish "
                            f"periods ({sc.plant.publish_period!r} s)")
+    _node_args("--plant-args", args.plant_args)
+    _node_args("--controller-args", args.controller_args)
     for out in (args.output, args.plot, args.save_result):
         if out:
             d = Path(out).resolve().parent
@@ -176,15 +192,16 @@ def _node_cmds(args: argparse.Namespace, sc: Scenario, params: Path, recorder: b
     common = ["--backend", args.backend]
     ros = ["--ros-args", "--params-file", str(params), "-r", f"__ns:={args.namespace}"]
     sim_time = ["-p", "use_sim_time:=true"] if args.time_mode != "wall" else []
-    controller = [sys.executable, "-m", "drillstring_control.nodes.controller", *common, *ros,
-                  *sim_time]
+    controller = [sys.executable, "-m", "drillstring_control.nodes.controller", *common,
+                  *_node_args("--controller-args", args.controller_args), *ros, *sim_time]
     plant = [sys.executable, "-m", "drillstring_sim.nodes.plant", *common,
              "--time-mode", args.time_mode, "--rate", repr(args.rate),
              "--duration", repr(sc.duration),
              "--lockstep-peers", "1" if args.time_mode == "lockstep" else "0",
              # controller + launcher (+ recorder)
              "--wait-subscribers", str(2 + int(recorder)),
-             "--wait-timeout", repr(args.startup_timeout), *ros]
+             "--wait-timeout", repr(args.startup_timeout),
+             *_node_args("--plant-args", args.plant_args), *ros]
     return controller, plant
 
 

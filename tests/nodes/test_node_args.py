@@ -123,6 +123,7 @@ def test_bad_wob_values(text, words):
         ("drillstring_sim.nodes.wob", ["garbage"], "garbage"),
         ("drillstring_sim.nodes.wob", ["-5kN"], ">= 0"),
         ("drillstring_sim.nodes.rig", ["no_such_scenario"], "no_such_scenario"),
+        ("drillstring_sim.nodes.rig", ["--plant-args", "'--cpu 1"], "--plant-args"),
         ("drillstring_sim.nodes.rig", ["fig3_pd", "--duration", "1.005"], "publish"),
     ],
 )

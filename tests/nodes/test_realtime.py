@@ -7,6 +7,8 @@ import logging
 import math
 import os
 import struct
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -168,6 +170,29 @@ def test_busy_waiting_plant_keeps_its_deadlines_and_the_loop(controller_flags, n
     assert s["overrun_incidents"] <= s["overruns"]
     assert (s["overruns"] == 0) == (s["overrun_incidents"] == 0)
     assert ctl.stop() == 0, ctl.output()
+
+
+def _rig(h, tmp_path, *args: str):
+    return subprocess.run(
+        [sys.executable, "-m", "drillstring_sim.nodes.rig", "fig3_pd", "--time-mode", "wall",
+         "--duration", "1", "--physics-step", "0.001", "-q", *args],
+        env=h.node_env(h.new_domain()), cwd=tmp_path, capture_output=True, text=True,
+        timeout=90, check=False)
+
+
+def test_rig_hands_real_time_options_to_its_nodes(h, tmp_path):
+    cp = _rig(h, tmp_path, "--plant-args", "--busy-wait --cpu 0", "--controller-args",
+              "--rt-priority 0")
+    assert cp.returncode == 0, cp.stderr
+    assert "wall mode, busy-waiting" in cp.stderr  # the plant's start-up line
+    assert "101 of 101 samples" in cp.stderr and "watchdog_trips 0" in cp.stderr
+
+
+def test_rig_fails_when_a_node_rejects_its_options(h, tmp_path):
+    cp = _rig(h, tmp_path, "--plant-args=--no-such-option")
+    assert cp.returncode == 1
+    assert "unrecognized arguments: --no-such-option" in cp.stderr
+    assert "plant exited with status 2" in cp.stderr
 
 
 def _wait_cpu_seconds(proc, timeout: float) -> tuple[int, float]:
