@@ -21,6 +21,7 @@ Missing privileges are warnings, not errors: the node runs, with more jitter.
 
 from __future__ import annotations
 
+import argparse
 import logging
 import os
 import struct
@@ -33,6 +34,8 @@ RT_PERIOD = "/proc/sys/kernel/sched_rt_period_us"
 #: The kernel's PM QoS request file (open + write an int32 µs bound; the request lasts while
 #: the file stays open).
 CPU_DMA_LATENCY = "/dev/cpu_dma_latency"
+#: CPU numbers accepted by ``--cpu`` (Linux's largest NR_CPUS).
+MAX_CPUS = 8192
 
 
 def set_rt_priority(priority: int, log: logging.Logger) -> bool:
@@ -153,12 +156,12 @@ def parse_cpus(spec: str | None) -> set[int] | None:
         for part in spec.split(","):
             lo, _, hi = part.strip().partition("-")
             first, last = int(lo), int(hi or lo)
-            if first < 0 or last < first:
+            if first < 0 or last < first or last >= MAX_CPUS:
                 raise ValueError
             cpus.update(range(first, last + 1))
     except ValueError:
         raise ParameterError(
-            f"--cpu {spec!r}: must be CPU numbers like 1, 0,1 or 2-3"
+            f"--cpu {spec!r}: must be CPU numbers below {MAX_CPUS} like 1, 0,1 or 2-3"
         ) from None
     return cpus
 
@@ -192,7 +195,7 @@ def pin_thread(cpus: set[int] | None, log: logging.Logger) -> bool:
     return True
 
 
-def add_realtime_arguments(parser, *, busy_wait_help: str | None = None) -> None:
+def add_realtime_arguments(parser: argparse.ArgumentParser, *, busy_wait_help: str | None = None) -> None:
     """The real-time options every rig node takes (all off by default)."""
     g = parser.add_argument_group("real time (Linux; all off by default)")
     g.add_argument("--rt-priority", type=int, default=0, metavar="N",
@@ -214,7 +217,7 @@ class RealtimeSetup:
     request) and :meth:`after_transport` (thread pinning: only the node's own loop).
     """
 
-    def __init__(self, args, log: logging.Logger) -> None:
+    def __init__(self, args: argparse.Namespace, log: logging.Logger) -> None:
         self.args, self.log = args, log
         self.cpus = check_cpus(parse_cpus(args.cpu))
         self.latency: CpuLatencyRequest | None = None

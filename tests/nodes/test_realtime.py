@@ -105,7 +105,7 @@ def test_cpu_lists(spec, cpus):
     assert parse_cpus(spec) == cpus
 
 
-@pytest.mark.parametrize("spec", ["", "x", "3-1", "-1", "1,,2", "1-2-3"])
+@pytest.mark.parametrize("spec", ["", "x", "3-1", "-1", "1,,2", "1-2-3", "0-99999999"])
 def test_bad_cpu_lists_name_the_spec(spec):
     with pytest.raises(ParameterError, match=f"--cpu '{spec}'"):
         parse_cpus(spec)
