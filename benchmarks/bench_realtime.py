@@ -78,8 +78,6 @@ def run_paced_pingpong(period_s: float, samples: int, domain_id: int) -> dict:
     """The same raw ping-pong as :func:`dds_pingpong.run_pingpong`, one ping every
     ``period_s`` (the rig's 100 Hz rhythm): between pings both processes sleep, so every round
     trip pays the wake-up of idle processes (and, on a VM, of idle vCPUs), as the rig does."""
-    import math
-
     child = subprocess.Popen(
         [sys.executable, str(ROOT / "benchmarks" / "dds_pingpong.py"), "--role", "pong",
          "--domain-id", str(domain_id)], env=_env(domain_id))
@@ -115,11 +113,9 @@ def run_paced_pingpong(period_s: float, samples: int, domain_id: int) -> dict:
             child.kill()
             child.wait()
     rtt.sort()
-
-    def pct(q: float) -> float:
-        return rtt[min(len(rtt) - 1, max(0, math.ceil(q / 100 * len(rtt)) - 1))]
-
-    return {"period_s": period_s, "samples": samples, "p50_us": pct(50), "p99_us": pct(99),
+    pct = dds_pingpong._percentile
+    return {"period_s": period_s, "samples": samples, "p50_us": pct(rtt, 50),
+            "p99_us": pct(rtt, 99),
             "max_us": rtt[-1]}
 
 
