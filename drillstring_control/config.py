@@ -61,6 +61,46 @@ DEFAULTS: dict[str, Any] = {
 }
 
 
+#: name -> (description with the unit, read-only): what ``ros2 param describe`` shows. The law
+#: is chosen at start-up; every gain, the set-point and the limits may change while it runs.
+PARAMETER_DOCS: dict[str, tuple[str, bool]] = {
+    "controller": ("control law: pd, pid, softspeed, ztorque or constant (restart to change)",
+                   True),
+    "vd": ("desired speed Φ̇d (rad/s)", False),
+    "u0": ("table torque before the law is switched on (N·m)", False),
+    "t_on": ("switch-on time of the law (s; .inf = never)", False),
+    "torque_limit": ("output saturation and anti-windup limit (N·m; 0 = none)", False),
+    "actuator.slew_rate": ("largest rate of change of the drive torque (N·m/s; 0 = none)", False),
+    "actuator.lag": ("first-order drive time constant (s; 0 = none)", False),
+    "actuator.delay": ("measurement delay seen by the law (s; 0 = none)", False),
+    "sensor.surface_stiffness": ("torque-sub model: first section's stiffness (N·m/rad)", False),
+    "sensor.surface_damping": ("torque-sub model: first section's damping (N·m·s/rad)", False),
+    "pd.k1": ("eq. 3 twist gain (N·m/rad)", False),
+    "pd.k2": ("eq. 3 table-speed error gain (N·m·s/rad)", False),
+    "pd.k3": ("eq. 3 bit-speed error gain (N·m·s/rad)", False),
+    "pid.k1": ("twist gain (N·m/rad)", False),
+    "pid.k2": ("table-speed error gain (N·m·s/rad)", False),
+    "pid.k3": ("bit-speed error gain (N·m·s/rad)", False),
+    "pid.ki": ("integral gain on the bit-speed error (N·m/rad)", False),
+    "softspeed.kp": ("speed PI proportional gain, the pipe impedance ζ (N·m·s/rad)", False),
+    "softspeed.ki": ("speed PI integral gain, Jt·ωs² (N·m/rad)", False),
+    "ztorque.kp": ("speed-loop proportional gain (N·m·s/rad)", False),
+    "ztorque.ki": ("speed-loop integral gain (N·m/rad)", False),
+    "ztorque.impedance": ("pipe impedance ζ the torque feedback divides by (N·m·s/rad)", False),
+    "ztorque.tau_f": ("time constant of the torque low-pass, the high-pass corner (s)", False),
+}
+
+
+def controller_parameter_specs(base: dict[str, Any] | None = None) -> list[Any]:
+    """The controller node's declared ROS parameters, defaults from :data:`DEFAULTS` updated
+    by ``base`` (e.g. the scenario's values)."""
+    from drillstring_sim.ros.parameters import ParameterSpec
+
+    values = {**DEFAULTS, **(base or {})}
+    return [ParameterSpec(name, values[name], desc, read_only=ro)
+            for name, (desc, ro) in PARAMETER_DOCS.items()]
+
+
 def _zero_is_none(v: Any) -> Any:
     if isinstance(v, (int, float)) and not isinstance(v, bool) and v == 0:
         return None

@@ -1,7 +1,9 @@
 # Lin & Liu, "Proportional-Derivative Control of Stick-Slip Oscillations in Drill-Strings",
 # Table 1, as a ROS 2 parameter file (SI units). Loadable by rclpy with
 # `--ros-args --params-file config/paper.yaml`; the DDS nodes and drillstring-sim read it too.
-drillstring_plant:
+# Node keys follow rcl: "/**/drillstring_plant" is the node of that name in any namespace
+# (a bare "drillstring_plant" would match only /drillstring_plant, in the root namespace).
+/**/drillstring_plant:
   ros__parameters:
     disk_names: [rotary_table, drill_pipe, drill_collar, bit]
     inertia: [910.0, 2800.0, 750.0, 450.0]  # kg·m²: Jt, J1 (pipe), Jr (collar), Jb (bit)
@@ -24,7 +26,7 @@ drillstring_plant:
     watchdog_timeout: 0.5                   # s of node time without a command
     safe_torque: 0.0                        # N·m: applied while the watchdog has tripped
     max_torque_command: 1000000.0           # N·m: larger |commands| are rejected
-drillstring_controller:
+/**/drillstring_controller:
   ros__parameters:
     controller: pd
     vd: 6.0                                 # rad/s: desired speed Φ̇d

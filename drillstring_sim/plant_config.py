@@ -81,10 +81,63 @@ class PlantConfig:
         return DrillStringModel(self.chain, self.friction, self.friction_law)
 
 
+#: name -> (description with the unit, read-only): what ``ros2 param describe`` shows. Only the
+#: watchdog's settings and the command limit change while the plant runs; the chain, the
+#: friction and the integration are fixed at start-up (restart the plant to change them).
+PARAMETER_DOCS: dict[str, tuple[str, bool]] = {
+    "disk_names": ("joint names on joint_states, table first, bit last", True),
+    "inertia": ("disk inertias, table first, bit last (kg·m²)", True),
+    "stiffness": ("spring stiffness between neighbouring disks (N·m/rad)", True),
+    "damping": ("damping between neighbouring disks (N·m·s/rad)", True),
+    "table_damping": ("viscous damping of the table to ground, crt (N·m·s/rad)", True),
+    "bit_damping": ("viscous damping of the bit to ground, crb (N·m·s/rad)", True),
+    "bit_radius": ("bit radius Rb (m)", True),
+    "friction.law": ("rock-bit friction law: karnopp_stribeck or karnopp_coulomb", True),
+    "friction.mu_static": ("static rock-bit friction coefficient μs", True),
+    "friction.mu_dynamic": ("dynamic rock-bit friction coefficient μd", True),
+    "friction.stribeck_decay": ("Stribeck decay γ of μ(ω) = μd + (μs − μd) exp(−γ|ω|) (s/rad)",
+                                True),
+    "friction.stick_band": ("Karnopp stick band ζ (rad/s)", True),
+    "wob": ("weight on bit at start (N); step it on the wob topic", True),
+    "physics_step": ("largest integration step (s)", True),
+    "publish_period": ("period of joint_states and the velocity topics (s)", True),
+    "integrator": ("integration method: rk4, heun, euler or expo", True),
+    "initial_torque": ("table torque held before the first command (N·m)", True),
+    "watchdog_timeout": ("node time without a torque command before the safe torque (s)",
+                         False),
+    "safe_torque": ("table torque applied while the watchdog has tripped (N·m)", False),
+    "max_torque_command": ("commands with a larger |u| are rejected (N·m)", False),
+}
+
 _CHAIN_KEYS = {f.name for f in fields(ChainParams)}
 _FRICTION_KEYS = {f"friction.{f.name}" for f in fields(FrictionParams)} | {"friction.law"}
 _PLANT_KEYS = {f.name for f in fields(PlantConfig)} - {"chain", "friction", "friction_law"}
 PLANT_PARAMETERS: frozenset[str] = frozenset(_CHAIN_KEYS | _FRICTION_KEYS | _PLANT_KEYS)
+
+
+def plant_params(cfg: PlantConfig) -> dict[str, Any]:
+    """Flat parameters that rebuild ``cfg`` exactly (the inverse of
+    :func:`plant_config_from_params`)."""
+    out: dict[str, Any] = {}
+    for f in fields(ChainParams):
+        v = getattr(cfg.chain, f.name)
+        out[f.name] = list(v) if isinstance(v, tuple) else v
+    out["friction.law"] = cfg.friction_law
+    for f in fields(FrictionParams):
+        out[f"friction.{f.name}"] = getattr(cfg.friction, f.name)
+    for f in fields(PlantConfig):
+        if f.name in _PLANT_KEYS:
+            out[f.name] = getattr(cfg, f.name)
+    return out
+
+
+def plant_parameter_specs(base: PlantConfig | None = None) -> list[Any]:
+    """The plant node's declared ROS parameters, defaults from ``base`` (the paper's plant)."""
+    from drillstring_sim.ros.parameters import ParameterSpec
+
+    values = plant_params(base or PlantConfig())
+    return [ParameterSpec(name, values[name], desc, read_only=ro)
+            for name, (desc, ro) in PARAMETER_DOCS.items()]
 
 
 def _as_tuple(key: str, value: Any) -> tuple:

@@ -32,12 +32,18 @@ import yaml
 from drillstring_control.base import Controller
 from drillstring_control.config import controller_from_params
 from drillstring_sim.errors import ConfigError
-from drillstring_sim.params_file import ParamDoc, load_params, node_params
 from drillstring_sim.physics._checks import positive
 from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
+from drillstring_sim.ros.params_file import ParamOverrides, load_params
+from drillstring_sim.topics import DEFAULT_NAMESPACE
 
 PLANT_NODE = "drillstring_plant"
 CONTROLLER_NODE = "drillstring_controller"
+#: The nodes whose parameters a scenario's params file gives (rcl's node matching).
+PLANT_FQN = f"{DEFAULT_NAMESPACE}/{PLANT_NODE}"
+CONTROLLER_FQN = f"{DEFAULT_NAMESPACE}/{CONTROLLER_NODE}"
+#: Parameters every ROS node has; not part of the plant's or the controller's configuration.
+GENERIC_PARAMETERS = frozenset({"use_sim_time"})
 CONTROL_MODES = ("continuous", "sampled")
 SCENARIO_KEYS = frozenset(
     {
@@ -131,11 +137,16 @@ def _check_schedule(raw: Any) -> tuple[tuple[float, float], ...]:
     return tuple(out)
 
 
-def packaged_params() -> ParamDoc:
+def packaged_params() -> ParamOverrides:
     """The paper's parameters as a parsed parameter file (embedded defaults)."""
-    from drillstring_sim.params_file import parse_params
+    from drillstring_sim.ros.params_file import parse_params
 
     return parse_params(PAPER_PARAMS_YAML, "<embedded paper.yaml>")
+
+
+def node_values(params: ParamOverrides, fqn: str) -> dict[str, Any]:
+    """The parameters a file gives the node ``fqn``, without the generic ones."""
+    return {k: v for k, v in params.values_for(fqn).items() if k not in GENERIC_PARAMETERS}
 
 
 def scenario_from_mapping(
@@ -162,11 +173,11 @@ def scenario_from_mapping(
     for key in ("plant", "controller"):
         if key in doc and not isinstance(doc[key], Mapping):
             raise ConfigError(f"{where}: {key} must be a map of parameter overrides")
-    plant_p = {**node_params(params, PLANT_NODE), **dict(doc.get("plant") or {})}
+    plant_p = {**node_values(params, PLANT_FQN), **dict(doc.get("plant") or {})}
     for key in ("physics_step", "integrator"):
         if key in doc:
             plant_p[key] = doc[key]
-    ctrl_p = {**node_params(params, CONTROLLER_NODE), **dict(doc.get("controller") or {})}
+    ctrl_p = {**node_values(params, CONTROLLER_FQN), **dict(doc.get("controller") or {})}
     plant = plant_config_from_params(plant_p, where=f"{where}: plant")
     controller = controller_from_params(ctrl_p, where=f"{where}: controller")
     kwargs: dict[str, Any] = {}

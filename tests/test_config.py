@@ -10,9 +10,17 @@ import pytest
 from drillstring_control import PDController
 from drillstring_control.config import controller_from_params
 from drillstring_sim.errors import ConfigError
-from drillstring_sim.params_file import load_params, node_params, parse_params
+from drillstring_sim.ros.params_file import load_params, parse_params
 from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
-from drillstring_sim.scenario import PAPER_PARAMS_YAML, PRESETS, load_scenario, preset
+from drillstring_sim.scenario import (
+    CONTROLLER_FQN,
+    PAPER_PARAMS_YAML,
+    PLANT_FQN,
+    PRESETS,
+    load_scenario,
+    node_values,
+    preset,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -23,7 +31,9 @@ def test_config_paper_yaml_is_the_embedded_default():
 
 def test_paper_yaml_holds_table_1():
     doc = load_params(ROOT / "config" / "paper.yaml")
-    plant = plant_config_from_params(node_params(doc, "drillstring_plant"))
+    # the keys are /**/<node>: they apply in any namespace, the rig's default one included
+    assert node_values(doc, "/rig7/drillstring_plant") == node_values(doc, PLANT_FQN)
+    plant = plant_config_from_params(node_values(doc, PLANT_FQN))
     assert plant == PlantConfig()
     c = plant.chain
     assert c.inertia == (910.0, 2800.0, 750.0, 450.0)
@@ -31,7 +41,7 @@ def test_paper_yaml_holds_table_1():
     assert (c.table_damping, c.bit_damping, c.bit_radius) == (410.0, 80.0, 0.15)
     assert (plant.friction.mu_static, plant.friction.mu_dynamic) == (0.8, 0.45)
     assert plant.wob == 30e3
-    ctrl = controller_from_params(node_params(doc, "drillstring_controller"))
+    ctrl = controller_from_params(node_values(doc, CONTROLLER_FQN))
     assert isinstance(ctrl, PDController)
     assert (ctrl.gains.k1, ctrl.gains.k2, ctrl.gains.k3, ctrl.vd) == (500.0, 300.0, 200.0, 6.0)
 
@@ -48,12 +58,12 @@ def test_load_scenario_by_name():
 def test_wildcard_and_qualified_names():
     doc = parse_params(
         "/**:\n  ros__parameters:\n    wob: 1.0\n"
-        "drillstring_plant:\n  ros__parameters:\n    wob: 2.0\n"
+        "drillstring_plant:\n  ros__parameters:\n    wob: 2.0\n"  # only /drillstring_plant
         "/rig1/drillstring_plant:\n  ros__parameters:\n    wob: 3.0\n"
     )
-    assert node_params(doc, "drillstring_plant")["wob"] == 2.0
-    assert node_params(doc, "drillstring_plant", "/rig1")["wob"] == 3.0
-    assert node_params(doc, "other")["wob"] == 1.0
+    assert doc.values_for("/drillstring_plant")["wob"] == 2.0
+    assert doc.values_for("/rig1/drillstring_plant")["wob"] == 3.0
+    assert doc.values_for(PLANT_FQN)["wob"] == 1.0
 
 
 @pytest.mark.parametrize(
@@ -90,16 +100,18 @@ def test_bad_controller_params(params, needle):
         controller_from_params(params)
 
 
-def test_nan_in_params_file_rejected():
-    with pytest.raises(ConfigError, match="wob.*NaN"):
-        parse_params("drillstring_plant:\n  ros__parameters:\n    wob: .nan\n", "f.yaml")
+def test_nan_in_params_file_rejected_by_the_plant():
+    # rcl reads .nan as a double; the plant refuses it, naming the parameter
+    doc = parse_params("/**:\n  ros__parameters:\n    wob: .nan\n", "f.yaml")
+    with pytest.raises(ConfigError, match="wob.*finite"):
+        plant_config_from_params(doc.values_for(PLANT_FQN))
 
 
 @pytest.mark.parametrize(
     "text, needle",
     [
         ("drillstring_plant:\n  wob: 1.0\n", "ros__parameters"),
-        ("- 1\n- 2\n", "top level"),
+        ("- 1\n- 2\n", "map of node names"),
         ("a: [\n", "not valid YAML"),
     ],
 )

@@ -115,6 +115,22 @@ class ControllerCore:
         self._on = controller.on_interval(math.inf)
         self._off = controller.on_interval(-math.inf)
 
+    def retune(self, controller: Controller, coupling: tuple[float, float] | None = None) -> None:
+        """Use ``controller`` (new gains, set-point, limits) from the next command on.
+
+        The enable switch carries over; a law with internal state (pid's integral, the
+        filters of softspeed and ztorque) starts from a fresh state, since its state belongs
+        to the gains it was built with.
+        """
+        if not controller.stateless:
+            self._log(logging.INFO, f"{controller.name}: new parameters, internal state reset")
+        self.ctrl = controller
+        self.coupling = coupling
+        self._on = controller.on_interval(math.inf)
+        self._off = controller.on_interval(-math.inf)
+        if self.enabled is not None and not controller.stateless and hasattr(controller, "force"):
+            controller.force = self.enabled
+
     @property
     def reference(self) -> float:
         vd = getattr(self.ctrl, "vd", None)

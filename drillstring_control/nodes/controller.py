@@ -29,7 +29,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from drillstring_control.base import CONTROLLERS
-from drillstring_control.config import controller_from_params, surface_coupling_from_params
+from drillstring_control.config import (
+    controller_from_params,
+    controller_parameter_specs,
+    surface_coupling_from_params,
+)
 from drillstring_control.nodes._controller_core import (
     STATE_FIELDS,
     ControllerCore,
@@ -38,15 +42,10 @@ from drillstring_control.nodes._controller_core import (
 )
 from drillstring_sim import topics
 from drillstring_sim.nodes._clock import SimClock
-from drillstring_sim.nodes._node_main import (
-    Stopper,
-    node_transport,
-    run_node,
-    setup_logging,
-    startup,
-)
+from drillstring_sim.nodes._node_main import Stopper, ros_node, run_node, startup
 from drillstring_sim.nodes._realtime import add_realtime_arguments
-from drillstring_sim.nodes._ros_args import parse_ros_args, split_generic
+from drillstring_sim.ros.parameters import LiveConfig
+from drillstring_sim.ros.ros_args import parse_ros_args
 from drillstring_sim.scenario import CONTROLLER_NODE
 
 PROG = "drillstring-controller"
@@ -82,8 +81,9 @@ class ControllerNode:
         self.clock = SimClock() if use_sim_time else None
         self.first = True
         sub = node.create_subscription
-        self.sub_enable = sub(topics.CONTROLLER_ENABLE.name, topics.CONTROLLER_ENABLE.type_name,
-                              topics.CONTROLLER_ENABLE.qos, self._on_enable)
+        # latched by the rig, or volatile from `ros2 topic pub`: both switch the law
+        self.sub_enable = node.create_setpoint_subscription(
+            topics.CONTROLLER_ENABLE.name, topics.CONTROLLER_ENABLE.type_name, self._on_enable)
         self.sub_js = sub(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
                           topics.JOINT_STATES.qos, self.pending_js.append)
         if self.clock is not None:
@@ -147,26 +147,35 @@ class ControllerNode:
                 self._process()
 
 
+def _law(values: dict[str, Any], where: str) -> tuple[Any, tuple[float, float]]:
+    """The law and the torque-sub model the parameter values describe."""
+    own = {k: v for k, v in values.items() if k != "use_sim_time"}
+    return (controller_from_params(own, where=where),
+            surface_coupling_from_params(own, where=where))
+
+
 def _body(argv: Sequence[str], stopper: Stopper) -> int:
     ra = startup(lambda: parse_ros_args(argv))
     args = build_parser().parse_args(ra.rest)
-    node_name = ra.node_name or CONTROLLER_NODE
-    namespace = ra.namespace or topics.DEFAULT_NAMESPACE
+    if args.controller:  # shorthand for the (read-only) parameter, as the last -p
+        ra = startup(lambda: parse_ros_args(
+            [*argv, "--ros-args", "-p", f"controller:={args.controller}"]))
+    with ros_node(args, ra, stopper, CONTROLLER_NODE, topics.DEFAULT_NAMESPACE) as node:
+        log = node.get_logger()
+        where = f"node {node.fully_qualified_name}"
+        cores: list[ControllerCore] = []
 
-    def config():
-        own, generic = split_generic(ra.parameters(node_name, namespace))
-        if args.controller:
-            own["controller"] = args.controller
-        where = f"node {node_name}"
-        coupling = surface_coupling_from_params(own, where=where)
-        return controller_from_params(own, where=where), coupling, generic
+        def retune(law: tuple[Any, tuple[float, float]], changed: dict[str, Any]) -> None:
+            cores[0].retune(*law)
+            log.info("parameters set: %s", ", ".join(f"{k} = {v!r}" for k, v in changed.items()))
 
-    ctrl, coupling, generic = startup(config)
-    log = setup_logging(node_name)
-    with node_transport(args, log, stopper) as transport:
-        node = transport.create_node(node_name, namespace)
-        cn = ControllerNode(ControllerCore(ctrl, coupling), node, bool(generic.get("use_sim_time")), log)
-        log.info("%s in %s: %r, backend %s", node_name, namespace, ctrl, transport.backend)
+        live = LiveConfig(lambda v: _law(v, where), retune)
+        values = startup(lambda: node.declare_parameters(
+            controller_parameter_specs(), on_set=live.on_set, on_change=live.on_change))
+        ctrl, coupling = startup(lambda: live.start(values))
+        cores.append(ControllerCore(ctrl, coupling))
+        cn = ControllerNode(cores[0], node, bool(values.get("use_sim_time")), log)
+        log.info("%s: %r, backend %s", node.fully_qualified_name, ctrl, node.transport.backend)
         cn.spin(stopper, busy_wait=args.busy_wait)
         log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))
     return 0

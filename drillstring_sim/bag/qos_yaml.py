@@ -25,6 +25,8 @@ both when it re-creates publishers (``adapt_offer_to_recorded_offers`` resets th
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -118,7 +120,7 @@ class OfferedQos:
             reliability=profile.reliability,
             durability=profile.durability,
             deadline=INFINITE,
-            lifespan=INFINITE,
+            lifespan=_profile_duration(profile.lifespan),
             liveliness="automatic",
             liveliness_lease_duration=INFINITE,
             avoid_ros_namespace_conventions=False,
@@ -153,6 +155,14 @@ class OfferedQos:
         """Short human-readable form, e.g. ``reliable, transient_local, keep_last 1``."""
         hist = f"keep_last {self.depth}" if self.history == "keep_last" else self.history
         return f"{self.reliability}, {self.durability}, {hist}"
+
+
+def _profile_duration(seconds: float) -> tuple[int, int]:
+    """A :class:`QosProfile` duration (s, ``inf`` = infinite) as rosbag2's ``(sec, nsec)``."""
+    if math.isinf(seconds):
+        return INFINITE
+    sec, nsec = divmod(round(seconds * 1e9), 1_000_000_000)
+    return int(sec), int(nsec)
 
 
 def dump_offered_qos(qos: QosProfile | OfferedQos | Iterable[QosProfile | OfferedQos]) -> str:

@@ -17,23 +17,30 @@ def run_main(
 ) -> int:
     """Parse ``argv`` and run ``body``; bad input is one line on stderr and exit status 2.
 
-    ``ros_args`` (a node name) makes a node without parameters of its own take the
-    ``--ros-args`` subset: ``args.node_name`` and ``args.ros_namespace`` carry the remaps.
+    ``ros_args`` (the node's name) makes a node without parameters of its own take
+    ``--ros-args`` (rcl's rules): ``args.ros_args`` carries the parsed
+    :class:`~drillstring_sim.ros.ros_args.RosArgs`, whose parameter overrides may name
+    ``use_sim_time`` only (checked first, so a typo is the error reported).
     """
     argv = sys.argv[1:] if argv is None else list(argv)
-    remaps: dict[str, object] = {}
+    ra = None
     if ros_args is not None:
-        from drillstring_sim.nodes._ros_args import node_identity
+        from drillstring_sim.ros.names import fully_qualified_node_name
+        from drillstring_sim.ros.parameter_services import split_overrides
+        from drillstring_sim.ros.parameters import USE_SIM_TIME
+        from drillstring_sim.ros.ros_args import parse_ros_args
 
         try:
-            argv, name, ns = node_identity(argv, ros_args)
+            ra = parse_ros_args(argv)
+            fqn = fully_qualified_node_name(ra.namespace("/", ros_args), ra.node_name(ros_args))
+            split_overrides(ra, fqn, [USE_SIM_TIME])
         except DrillStringError as e:
             print(f"{prog}: error: {e}", file=sys.stderr)
             return EXIT_USAGE
-        remaps = {"node_name": name, "ros_namespace": ns}
+        argv = ra.rest
     args = parser.parse_args(argv)
-    for k, v in remaps.items():
-        setattr(args, k, v)
+    if ra is not None:
+        args.ros_args = ra
     try:
         return body(args)
     except KeyboardInterrupt:

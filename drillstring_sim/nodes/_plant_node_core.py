@@ -104,6 +104,12 @@ class PlantNodeCore:
         self.logs: list[tuple[int, str]] = []
         self._incident = {"torque": 0, "wob": 0}  # rejections in the current incident
 
+    def retune(self, cfg: PlantConfig) -> None:
+        """Take the settings of ``cfg`` that may change while running (watchdog timeout, safe
+        torque, command limit); the chain and the integration stay as they started."""
+        self.cfg = cfg
+        self.timeout_ns = s_to_ns(cfg.watchdog_timeout)
+
     # --- inputs -----------------------------------------------------------------------------
 
     def _reject(self, kind: str, value: object, rule: str) -> bool:

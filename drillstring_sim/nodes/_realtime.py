@@ -218,26 +218,29 @@ class RealtimeSetup:
     """
 
     def __init__(self, args: argparse.Namespace, log: logging.Logger) -> None:
-        self.args, self.log = args, log
-        self.cpus = check_cpus(parse_cpus(args.cpu))
+        # a node without the options (the WOB tool, the recorder) runs with all of them off
+        self.rt_priority = getattr(args, "rt_priority", 0)
+        self.cpu_dma_latency = getattr(args, "cpu_dma_latency", None)
+        self.log = log
+        self.cpus = check_cpus(parse_cpus(getattr(args, "cpu", None)))
         self.latency: CpuLatencyRequest | None = None
-        if args.cpu_dma_latency is not None and args.cpu_dma_latency < 0:
+        if self.cpu_dma_latency is not None and self.cpu_dma_latency < 0:
             raise ParameterError(
-                f"--cpu-dma-latency {args.cpu_dma_latency}: must be an integer number of µs >= 0"
+                f"--cpu-dma-latency {self.cpu_dma_latency}: must be an integer number of µs >= 0"
             )
-        if not 0 <= args.rt_priority <= 99:
-            raise ParameterError(f"--rt-priority {args.rt_priority}: must be 0 (off) or 1..99")
-        check_busy_wait_priority(getattr(args, "busy_wait", False), args.rt_priority,
+        if not 0 <= self.rt_priority <= 99:
+            raise ParameterError(f"--rt-priority {self.rt_priority}: must be 0 (off) or 1..99")
+        check_busy_wait_priority(getattr(args, "busy_wait", False), self.rt_priority,
                                  rt_throttling())
 
     def before_transport(self) -> None:
         """Priority and CPUs the middleware's threads inherit; the PM QoS request."""
-        set_rt_priority(self.args.rt_priority, self.log)
+        set_rt_priority(self.rt_priority, self.log)
         if self.cpus is not None and hasattr(os, "sched_getaffinity"):
             rest = os.sched_getaffinity(0) - self.cpus
             if rest:
                 pin_thread(rest, self.log)
-        self.latency = CpuLatencyRequest(self.args.cpu_dma_latency, self.log)
+        self.latency = CpuLatencyRequest(self.cpu_dma_latency, self.log)
 
     def after_transport(self) -> None:
         """The node's own loop (this thread) onto its CPUs."""

@@ -1,8 +1,8 @@
 """The launcher's logic without processes or a transport.
 
-- :func:`plant_params` / :func:`controller_params`: a scenario's plant and controller as
-  ROS 2 parameters (the inverse of ``plant_config_from_params`` / ``controller_from_params``),
-  written to one params file for both nodes;
+- :func:`controller_params` (and :func:`~drillstring_sim.plant_config.plant_params`): a
+  scenario's controller and plant as ROS 2 parameters, written to one params file for both
+  nodes;
 - :class:`EventSchedule`: the scenario's WOB steps and controller switch, due per sample;
 - :class:`LiveResult`: what the launcher receives, collected as a
   :class:`~drillstring_sim.result.SimResult`.
@@ -18,7 +18,7 @@ sample.)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,27 +29,11 @@ from drillstring_control.base import Controller
 from drillstring_control.constant import ConstantTorque
 from drillstring_control.pd import PDController
 from drillstring_sim.errors import ConfigError
-from drillstring_sim.physics.friction import FrictionParams
-from drillstring_sim.physics.params import ChainParams
-from drillstring_sim.plant_config import PlantConfig
+from drillstring_sim.plant_config import plant_params
 from drillstring_sim.result import SLIP_NEG, SLIP_POS, STICK, SimResult
 from drillstring_sim.scenario import CONTROLLER_NODE, PLANT_NODE, Scenario
+from drillstring_sim.topics import DEFAULT_NAMESPACE
 from drillstring_sim.timebase import ns_to_s_array, s_to_ns
-
-
-def plant_params(cfg: PlantConfig) -> dict[str, Any]:
-    """Flat ``drillstring_plant`` parameters that rebuild ``cfg`` exactly."""
-    out: dict[str, Any] = {}
-    for f in fields(ChainParams):
-        v = getattr(cfg.chain, f.name)
-        out[f.name] = list(v) if isinstance(v, tuple) else v
-    out["friction.law"] = cfg.friction_law
-    for f in fields(FrictionParams):
-        out[f"friction.{f.name}"] = getattr(cfg.friction, f.name)
-    for f in fields(PlantConfig):
-        if f.name not in ("chain", "friction", "friction_law"):
-            out[f.name] = getattr(cfg, f.name)
-    return out
 
 
 def controller_params(ctrl: Controller, *, t_on: float | None = None) -> dict[str, Any]:
@@ -87,11 +71,14 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def write_params_file(path: str | Path, plant: dict[str, Any], controller: dict[str, Any]) -> Path:
-    """Write a ROS 2 params file holding both nodes' parameters (floats round-trip exactly)."""
+def write_params_file(path: str | Path, plant: dict[str, Any], controller: dict[str, Any],
+                      namespace: str = DEFAULT_NAMESPACE) -> Path:
+    """Write a ROS 2 params file holding both nodes' parameters (floats round-trip exactly),
+    keyed by the nodes' fully qualified names in ``namespace``."""
+    ns = "" if namespace == "/" else namespace.rstrip("/")
     doc = {
-        PLANT_NODE: {"ros__parameters": _nest(plant)},
-        CONTROLLER_NODE: {"ros__parameters": _nest(controller)},
+        f"{ns}/{PLANT_NODE}": {"ros__parameters": _nest(plant)},
+        f"{ns}/{CONTROLLER_NODE}": {"ros__parameters": _nest(controller)},
     }
     p = Path(path)
     p.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")

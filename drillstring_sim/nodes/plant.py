@@ -32,16 +32,20 @@ from drillstring_sim.nodes._latency import LatencyHistogram
 from drillstring_sim.nodes._node_main import (
     StartupError,
     Stopper,
-    node_transport,
+    ros_node,
     run_node,
-    setup_logging,
     startup,
 )
 from drillstring_sim.nodes._plant_node_core import PlantNodeCore
 from drillstring_sim.nodes._realtime import add_realtime_arguments
-from drillstring_sim.nodes._ros_args import parse_ros_args, split_generic
-from drillstring_sim.plant_config import plant_config_from_params
+from drillstring_sim.plant_config import (
+    PlantConfig,
+    plant_config_from_params,
+    plant_parameter_specs,
+)
 from drillstring_sim.recording import efforts, joint_state
+from drillstring_sim.ros.parameters import LiveConfig
+from drillstring_sim.ros.ros_args import parse_ros_args
 from drillstring_sim.scenario import PLANT_NODE
 from drillstring_sim.timebase import s_to_ns
 
@@ -107,8 +111,10 @@ class PlantNode:
             self.pub_clock = pub(topics.CLOCK_TOPIC.name, topics.CLOCK_TOPIC.type_name,
                                  topics.CLOCK_TOPIC.qos)
         sub = node.create_subscription
-        # WOB first: a dispatch takes subscriptions in creation order
-        self.sub_wob = sub(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos, self._on_wob)
+        # WOB first: a dispatch takes subscriptions in creation order. Any ROS publisher may
+        # set it: latched (the rig's, drillstring-wob) or volatile (`ros2 topic pub`).
+        self.sub_wob = node.create_setpoint_subscription(topics.WOB.name, topics.WOB.type_name,
+                                                         self._on_wob)
         self.sub_tq = sub(topics.TABLE_TORQUE.name, topics.TABLE_TORQUE.type_name,
                           topics.TABLE_TORQUE.qos, self._on_torque)
         self.sub_ack = None
@@ -307,9 +313,12 @@ class PlantNode:
         }
 
 
-def _config(args: argparse.Namespace, params: dict[str, Any], node_name: str):
-    own, _generic = split_generic(params)
-    cfg = plant_config_from_params(own, where=f"node {node_name}")
+def _own(values: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in values.items() if k != "use_sim_time"}
+
+
+def _check_args(args: argparse.Namespace, cfg: PlantConfig) -> PlantConfig:
+    """The run options against the plant's configuration (start-up errors)."""
     period_ns, step_ns = s_to_ns(cfg.publish_period), s_to_ns(cfg.physics_step)
     if period_ns % step_ns:
         raise StartupError(
@@ -340,16 +349,25 @@ def _config(args: argparse.Namespace, params: dict[str, Any], node_name: str):
 def _body(argv: Sequence[str], stopper: Stopper) -> int:
     ra = startup(lambda: parse_ros_args(argv))
     args = build_parser().parse_args(ra.rest)
-    node_name = ra.node_name or PLANT_NODE
-    namespace = ra.namespace or topics.DEFAULT_NAMESPACE
-    cfg = startup(lambda: _config(args, ra.parameters(node_name, namespace), node_name))
-    log = setup_logging(node_name)
-    with node_transport(args, log, stopper) as transport:
-        node = transport.create_node(node_name, namespace)
-        plant = PlantNode(PlantNodeCore(cfg, node_name=node_name), node, args, stopper, log)
-        log.info("%s in %s: %s mode%s, physics step %g s, publish period %g s, backend %s",
-                 node_name, namespace, args.time_mode, ", busy-waiting" if args.busy_wait else "",
-                 cfg.physics_step, cfg.publish_period, transport.backend)
+    with ros_node(args, ra, stopper, PLANT_NODE, topics.DEFAULT_NAMESPACE) as node:
+        log = node.get_logger()
+        where = f"node {node.fully_qualified_name}"
+        cores: list[PlantNodeCore] = []
+
+        def retune(cfg: PlantConfig, changed: dict[str, Any]) -> None:
+            cores[0].retune(cfg)
+            log.info("parameters set: %s", ", ".join(f"{k} = {v!r}" for k, v in changed.items()))
+
+        live = LiveConfig(lambda v: plant_config_from_params(_own(v), where=where), retune)
+        values = startup(lambda: node.declare_parameters(
+            plant_parameter_specs(), on_set=live.on_set, on_change=live.on_change))
+        cfg = startup(lambda: _check_args(args, live.start(values)))
+        cores.append(PlantNodeCore(cfg, node_name=node.name))
+        plant = PlantNode(cores[0], node, args, stopper, log)
+        log.info("%s: %s mode%s, physics step %g s, publish period %g s, backend %s",
+                 node.fully_qualified_name, args.time_mode,
+                 ", busy-waiting" if args.busy_wait else "", cfg.physics_step,
+                 cfg.publish_period, node.transport.backend)
         plant.run()
         if args.stats:
             with open(args.stats, "w", encoding="utf-8") as f:

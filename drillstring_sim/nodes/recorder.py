@@ -5,10 +5,15 @@ Node ``drillstring_recorder``. By default it records every rig topic under NAMES
 subset (relative names resolve under NAMESPACE). Payloads are stored as the CDR bytes
 received from DDS, padding included (the dds backend's raw subscriptions); a backend
 without raw samples (rclpy) gets the decoded sample re-encoded with msgs.encode, which is
-the same classic CDR minus any trailing alignment padding the sender added. Channels
-carry the QoS the rig's publishers offer (topics.py); subscriptions are reliable where
-the offer is, KEEP_ALL, and TRANSIENT_LOCAL for latched topics, so the last WOB and
-controller enable sent before the recorder started are captured.
+the same classic CDR minus any trailing alignment padding the sender added.
+
+QoS, as rosbag2 does it: a topic is subscribed once its first publisher is discovered, with
+a request that matches every publisher known then (reliable only if all are, TRANSIENT_LOCAL
+only if all latch: the last WOB and controller enable sent before the recorder started are
+captured), KEEP_ALL; a publisher found later that those readers cannot match (an operator's
+VOLATILE `ros2 topic pub` beside the rig's latched WOB) gets a reader of its own, each
+sample recorded once. A channel is written at its topic's first message, with the QoS its
+publishers offered (rclpy backend: the rig's table, topics.py).
 
 Times (--clock):
   sim   log_time is sim time: the value of the last /clock message *sent* at or before the
@@ -238,16 +243,17 @@ def _subscribe(
     node: Any, topic: str, type_name: str, qos: QosProfile,
     on_raw: Callable[[str, bytes, int], None],
 ) -> Any:
-    """Subscribe handing over raw CDR; falls back to re-encoding decoded samples.
+    """Subscribe handing over raw CDR, with readers adapted to the publishers discovered (the
+    DDS backend; rosbag2's rule); falls back to re-encoding decoded samples with ``qos``.
 
-    The fallback (a transport without ``create_raw_subscription``) stores
+    The fallback (a transport without ``create_adaptive_subscription``) stores
     ``msgs.encode(decoded)``: byte-identical to the wire for classic CDR except for the
     trailing alignment padding some writers add (e.g. Cyclone pads a Bool to 8 bytes), and
     without the sender's source timestamp (the receive time is used instead).
     """
-    if hasattr(node, "create_raw_subscription"):
-        return node.create_raw_subscription(
-            topic, type_name, qos, lambda s: on_raw(topic, s.data, s.source_timestamp_ns)
+    if hasattr(node, "create_adaptive_subscription"):
+        return node.create_adaptive_subscription(
+            topic, type_name, lambda s: on_raw(topic, s.data, s.source_timestamp_ns), raw=True
         )
     from drillstring_sim.ros.msgs import encode
 
@@ -277,7 +283,7 @@ class Recorder:
     ) -> None:
         self.node, self.writer = node, writer
         #: Whether the transport hands over the received bytes and source timestamps.
-        self.raw = hasattr(node, "create_raw_subscription")
+        self.raw = hasattr(node, "create_adaptive_subscription")
         self.stats = {name: TopicStats() for name, _ in specs}
         self.skipped: dict[str, str] = {}
         self.sequencer = Sequencer(
@@ -296,6 +302,7 @@ class Recorder:
         # /clock last: each dispatch then takes a /clock after the samples sent before it
         ordered = sorted(specs, key=lambda s: s[0] == CLOCK_TOPIC.name)
         self.subscriptions = []
+        self._topics: dict[str, tuple[TopicSpec, Any]] = {}
         for name, spec in ordered:
             try:
                 sub = _subscribe(node, name, spec.type_name, recorder_qos(spec.qos), on_raw)
@@ -303,8 +310,14 @@ class Recorder:
                 self.skipped[name] = str(exc)
                 del self.stats[name]
                 continue
-            writer.add_topic(name, spec.type_name, spec.qos)
+            self._topics[name] = (spec, sub)
             self.subscriptions.append(sub)
+
+    def _register(self, topic: str) -> None:
+        """The topic's channel, at its first message: with what its publishers offered (as
+        rosbag2 records them), or the rig's table when the transport cannot tell."""
+        spec, sub = self._topics.pop(topic)
+        self.writer.add_topic(topic, spec.type_name, getattr(sub, "offers", None) or spec.qos)
 
     @property
     def received(self) -> int:
@@ -327,6 +340,8 @@ class Recorder:
         out = self.sequencer.release(time.monotonic(), final)
         write, stats, seq = self.writer.write, self.stats, self._seq
         for topic, data, log_ns, pub_ns in out:
+            if topic in self._topics:
+                self._register(topic)
             n = seq.get(topic, 0) + 1
             seq[topic] = n
             write(topic, data, log_ns, pub_ns, sequence=n & 0xFFFFFFFF)
@@ -406,8 +421,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.clock_wait < 0 or args.flush_interval <= 0:
         raise ParameterError("--clock-wait must be >= 0 s and --flush-interval > 0 s")
-    namespace = args.namespace or getattr(args, "ros_namespace", None) or DEFAULT_NAMESPACE
-    node_name = getattr(args, "node_name", NODE_NAME)
+    from drillstring_sim.ros.ros_args import RosArgs
+
+    ra = getattr(args, "ros_args", None) or RosArgs()
+    namespace = args.namespace or ra.namespace(DEFAULT_NAMESPACE, NODE_NAME)
     specs = resolve_topics(namespace, args.topics)
     out = Path(args.output)
     stop = False
@@ -417,17 +434,19 @@ def run(args: argparse.Namespace) -> int:
         stop = True
         transport.interrupt()
 
-    writer = BagWriter(out, compression=args.compression,
-                       flush_interval_s=args.flush_interval, atomic=False)
+    transport = create_transport(args.backend, args=ra)
     try:
-        transport = create_transport(args.backend)
+        node = transport.create_node(NODE_NAME, namespace)
+        node.declare_parameters([])  # use_sim_time, and the parameter services every node has
+        node.get_logger()
+        writer = BagWriter(out, compression=args.compression,
+                           flush_interval_s=args.flush_interval, atomic=False)
     except BaseException:
-        writer.close()
+        transport.close()
         raise
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     status = EXIT_OK
     try:
-        node = transport.create_node(node_name, namespace)
         rec = Recorder(node, writer, specs, clock=args.clock, clock_wait_s=args.clock_wait)
         for name, why in rec.skipped.items():
             _err(f"warning: not recording {name}: {why}")

@@ -47,30 +47,12 @@ SLEEP_SLICE_S = 0.05
 
 
 def merge_offers(offers: Sequence[Any]) -> QosProfile:
-    """One publisher profile for a topic recorded with these offered profiles.
+    """One publisher profile for a topic recorded with these offered profiles (``OfferedQos``):
+    rosbag2's ``adapt_offer_to_recorded_offers``, :func:`drillstring_sim.ros.qos.adapt_to_offers`
+    (reliable only if every offer was, transient_local only if every offer was)."""
+    from drillstring_sim.ros.qos import adapt_to_offers
 
-    Like rosbag2's ``adapt_offer_to_recorded_offers``: RELIABLE only if every offer was
-    (a best-effort offer among them means best-effort subscribers may exist), TRANSIENT_LOCAL
-    only if every offer was; history and depth of the first offer. No offers: rmw default.
-
-    Parameters
-    ----------
-    offers : sequence of OfferedQos
-    """
-    from drillstring_sim.ros.qos import DEFAULT
-
-    if not offers:
-        return DEFAULT
-    profiles = [o.to_profile() for o in offers]
-    first = profiles[0]
-    reliable = all(p.reliability == "reliable" for p in profiles)
-    latched = all(p.durability == "transient_local" for p in profiles)
-    return QosProfile(
-        first.history,
-        first.depth,
-        "reliable" if reliable else "best_effort",
-        "transient_local" if latched else "volatile",
-    )
+    return adapt_to_offers([o.to_profile() for o in offers])
 
 
 def parse_remaps(items: Iterable[str]) -> list[tuple[str, str]]:
@@ -338,12 +320,14 @@ def run(args: argparse.Namespace) -> int:
         nonlocal stop
         stop = True
 
+    from drillstring_sim.ros.ros_args import RosArgs
+
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    transport = create_transport(args.backend)
+    transport = create_transport(args.backend, args=getattr(args, "ros_args", None) or RosArgs())
     try:
-        node = transport.create_node(
-            getattr(args, "node_name", NODE_NAME), getattr(args, "ros_namespace", None) or "/"
-        )
+        node = transport.create_node(NODE_NAME, "/")
+        node.declare_parameters([])  # use_sim_time, and the parameter services every node has
+        node.get_logger()
         player = Player(node, args.bag, args.topics, remaps, args.clock)
         for name, why in player.skipped.items():
             _err(f"warning: not replaying {name}: {why}")

@@ -39,18 +39,19 @@ from drillstring_sim.nodes._node_main import (
     EXIT_FAILED,
     StartupError,
     Stopper,
+    ros_node,
     run_node,
-    setup_logging,
     startup,
 )
 from drillstring_sim.nodes._rig_core import (
     EventSchedule,
     LiveResult,
     controller_params,
-    plant_params,
     write_params_file,
 )
 from drillstring_sim.nodes._rig_procs import Procs
+from drillstring_sim.plant_config import plant_params
+from drillstring_sim.ros.ros_args import RosArgs, parse_ros_args
 from drillstring_sim.scenario import Scenario, load_scenario
 from drillstring_sim.timebase import s_to_ns
 
@@ -205,22 +206,27 @@ def _node_cmds(args: argparse.Namespace, sc: Scenario, params: Path, recorder: b
     return controller, plant
 
 
-def _run(args: argparse.Namespace, stopper: Stopper, log: logging.Logger) -> int:
+def _run(args: argparse.Namespace, ra: RosArgs, stopper: Stopper) -> int:
     sc = startup(lambda: _scenario(args))
-    from drillstring_sim.ros.transport import create_transport
+    with ros_node(args, ra, stopper, NODE, args.namespace) as node:
+        log = node.get_logger()
+        startup(lambda: node.declare_parameters([]))
+        return _launch(args, sc, node, stopper, log)
 
-    transport = startup(lambda: create_transport(args.backend))
-    stopper.on_stop(transport.interrupt)
+
+def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
+            log: logging.Logger) -> int:
+    transport = node.transport
     procs = Procs(log, stopper)
     tmp = tempfile.TemporaryDirectory(prefix="drillstring-rig-")
     t_start = time.monotonic()
     try:
-        node = transport.create_node(NODE, args.namespace)
         launcher = Launcher(sc, node, args.time_mode == "lockstep", log)
         sched = launcher.schedule
         plant_p = {**plant_params(sc.plant), "wob": sched.initial_wob}
         ctrl_p = controller_params(sc.controller, t_on=sched.controller_t_on)
-        params = write_params_file(Path(tmp.name) / "rig_params.yaml", plant_p, ctrl_p)
+        params = write_params_file(Path(tmp.name) / "rig_params.yaml", plant_p, ctrl_p,
+                                   args.namespace)
         recording = False
         if args.output:
             recording = procs.start_recorder(args.output, args.namespace, args.startup_timeout)
@@ -242,7 +248,6 @@ def _run(args: argparse.Namespace, stopper: Stopper, log: logging.Logger) -> int
         ok = procs.stop_all()
     finally:
         procs.kill_all()
-        transport.close()
         tmp.cleanup()
     n = len(launcher.live)
     expected = s_to_ns(sc.duration) // s_to_ns(sc.plant.publish_period) + 1
@@ -302,9 +307,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not argv:  # the README's main command
         argv = [DEFAULT_SCENARIO, "-o", "out/fig3_pd.mcap", "--plot", "out/fig3_pd.png"]
         Path("out").mkdir(exist_ok=True)
-    args = build_parser().parse_args(argv)
-    log = setup_logging(NODE)
-    return run_node(PROG, lambda stopper: _run(args, stopper, log))
+    def body(stopper: Stopper) -> int:
+        ra = startup(lambda: parse_ros_args(argv))
+        return _run(build_parser().parse_args(ra.rest), ra, stopper)
+
+    return run_node(PROG, body)
 
 
 if __name__ == "__main__":

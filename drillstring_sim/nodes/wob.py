@@ -20,10 +20,11 @@ from drillstring_sim.nodes._node_main import (
     EXIT_FAILED,
     StartupError,
     Stopper,
+    ros_node,
     run_node,
     startup,
 )
-from drillstring_sim.nodes._ros_args import parse_ros_args
+from drillstring_sim.ros.ros_args import parse_ros_args
 
 PROG = "drillstring-wob"
 NODE = "drillstring_wob"
@@ -88,14 +89,11 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     value = startup(lambda: parse_wob(args.value))
     if not (math.isfinite(args.timeout) and args.timeout > 0):
         raise StartupError(f"--timeout {args.timeout!r}: must be a finite number > 0")
-    namespace = args.namespace or ra.namespace or topics.DEFAULT_NAMESPACE
+    namespace = args.namespace or topics.DEFAULT_NAMESPACE
     from drillstring_sim.ros import msgs
-    from drillstring_sim.ros.transport import create_transport
 
-    transport = startup(lambda: create_transport(args.backend))
-    stopper.on_stop(transport.interrupt)
-    try:
-        node = startup(lambda: transport.create_node(ra.node_name or NODE, namespace))
+    with ros_node(args, ra, stopper, NODE, namespace) as node:
+        startup(lambda: node.declare_parameters([]))
         pub = node.create_publisher(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos)
         # latched: a subscriber that matches later still gets the value from our history
         pub.publish(msgs.Float64(data=value))
@@ -109,8 +107,6 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
                   f"{args.timeout:g} s", file=sys.stderr)
             return EXIT_FAILED
         print(f"{pub.topic} = {value:g} N delivered to {pub.matched_count()} subscriber(s)")
-    finally:
-        transport.close()
     return 0
 
 

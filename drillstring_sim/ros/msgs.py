@@ -1,13 +1,17 @@
-"""The ROS 2 Jazzy message types the rig uses, as Cyclone DDS ``IdlStruct`` classes.
+"""The ROS 2 Jazzy message classes the rig uses, built from their one description.
 
-Every class is ``@final`` with no optional members and no keys, and carries its
-ROS DDS type name (``std_msgs::msg::dds_::Float64_``), so it serializes to the
-classic CDR (XCDR1) bytes a Jazzy RMW sends and rosbag2 stores. Field names,
-order and types follow the Jazzy ``.msg`` definitions exactly; ``byte`` and
-``char`` are single unsigned octets (``int`` 0..255 here).
+Each class is generated from :mod:`drillstring_sim.ros.typesupport` (the Jazzy definitions)
+as a Cyclone DDS ``IdlStruct``: ``@final``, keyless, no optional members, the ROS DDS type
+name (``std_msgs::msg::dds_::Float64_``), fields in ``.msg`` order with ROS defaults (0, "",
+empty sequences, nested defaults) and the ``.msg`` constants as class attributes
+(``DiagnosticStatus.WARN``). So they serialize to the classic CDR (XCDR1) bytes a Jazzy RMW
+sends and rosbag2 stores. ``byte`` and ``char`` are single unsigned octets (``int`` 0..255), a
+``uint8[N]`` array is ``bytes``.
 
-These are the message objects every transport backend hands to and takes from
-node code; :func:`encode` gives the bytes for the wire and for MCAP files.
+Classes are module attributes by their short name (``msgs.Float64``, ``msgs.JointState``,
+``msgs.GetParameters_Request``) and by ROS type name through :func:`message_class`. These are
+the message objects every transport backend hands to and takes from node code; :func:`encode`
+gives the bytes for the wire and for MCAP files.
 
 Examples
 --------
@@ -19,33 +23,104 @@ Examples
 Float64(data=1.5)
 """
 
+from __future__ import annotations
+
+import dataclasses
+import functools
 import math
-from dataclasses import dataclass, field
 from typing import Any
 
-from cyclonedds.idl import IdlStruct, types
+from cyclonedds.idl import IdlMeta, IdlStruct, types
 from cyclonedds.idl._support import Endianness
 from cyclonedds.idl.annotations import final
 
 from drillstring_sim.errors import ParameterError, UnknownNameError
+from drillstring_sim.ros import typesupport
+from drillstring_sim.timebase import NS_PER_S, ns_to_s
 
-__all__ = [
+_INT32_MIN, _INT32_MAX = -(2**31), 2**31 - 1
+
+#: rosbags base type -> cyclonedds annotation (ROS ``char`` is uint8 in typesupport already).
+_BASE = {
+    "bool": bool,
+    "byte": types.byte,
+    "uint8": types.uint8,
+    "int8": types.int8,
+    "int16": types.int16,
+    "uint16": types.uint16,
+    "int32": types.int32,
+    "uint32": types.uint32,
+    "int64": types.int64,
+    "uint64": types.uint64,
+    "float32": types.float32,
+    "float64": types.float64,
+}
+_BASE_DEFAULT = {"bool": False, "float32": 0.0, "float64": 0.0}
+
+#: ROS type name -> message class, for every type the rig uses and their dependencies.
+MESSAGE_TYPES: dict[str, type[IdlStruct]] = {}
+
+
+def _annotation(kind: Any, spec: Any) -> tuple[Any, Any]:
+    """(cyclonedds annotation, default or default factory) for one field spec of rosbags."""
+    from rosbags.typesys.base import Nodetype
+
+    if kind == Nodetype.BASE:
+        name, bound = spec
+        if name == "string":
+            return (types.bounded_str[bound] if bound else str), ""
+        return _BASE[name], _BASE_DEFAULT.get(name, 0)
+    if kind == Nodetype.NAME:
+        cls = MESSAGE_TYPES[spec]
+        return cls, dataclasses.field(default_factory=cls)
+    (sub_kind, sub_spec), size = spec
+    sub, sub_default = _annotation(sub_kind, sub_spec)
+    if kind == Nodetype.ARRAY:
+        if sub in (types.uint8, types.byte):
+            return types.array[sub, size], dataclasses.field(default_factory=lambda: bytes(size))
+        if isinstance(sub_default, dataclasses.Field):
+            factory = sub_default.default_factory
+            return types.array[sub, size], dataclasses.field(
+                default_factory=lambda: [factory() for _ in range(size)])
+        return types.array[sub, size], dataclasses.field(default_factory=lambda: [sub_default] * size)
+    seq = types.sequence[sub, size] if size else types.sequence[sub]
+    return seq, dataclasses.field(default_factory=list)
+
+
+def _build(type_name: str, request_header: bool = False) -> type[IdlStruct]:
+    consts, fields = typesupport.fields(type_name)
+    short = type_name.rsplit("/", 1)[1]
+    bases = (IdlStruct,)
+    namespace = IdlMeta.__prepare__(short, bases, typename=typesupport.dds_type_name(type_name))
+    if request_header:  # rmw_cyclonedds' cdds_request_header_t, ahead of the message
+        namespace["__annotations__"].update(rmw_client_id=types.uint64, rmw_sequence=types.int64)
+        namespace.update(rmw_client_id=0, rmw_sequence=0)
+    for fname, (kind, spec) in fields:
+        annotation, default = _annotation(kind, spec)
+        namespace["__annotations__"][fname] = annotation
+        namespace[fname] = default
+    namespace["__doc__"] = f"``{type_name}`` (generated from its Jazzy definition)."
+    namespace["__module__"] = __name__
+    cls = IdlMeta(short, bases, namespace)
+    for cname, _ctype, value in consts:  # after the dataclass fields: never a field
+        setattr(cls, cname, value)
+    cls = final(dataclasses.dataclass(cls))
+    # cyclonedds builds its (de)serializers lazily; do it now so a type error shows at import
+    # and the first message on a 1 kHz loop is not the slow one
+    cls.__idl__.populate()
+    return cls
+
+
+for _root in typesupport.RIG_TYPES:
+    for _name in typesupport.dependencies(_root):
+        if _name not in MESSAGE_TYPES:
+            MESSAGE_TYPES[_name] = _build(_name)
+            globals()[_name.rsplit("/", 1)[1]] = MESSAGE_TYPES[_name]
+_TYPE_NAMES: dict[type, str] = {cls: name for name, cls in MESSAGE_TYPES.items()}
+
+__all__ = [  # noqa: PLE0604 (the generated class names)
     "MESSAGE_TYPES",
-    "Bool",
-    "Clock",
-    "DiagnosticArray",
-    "DiagnosticStatus",
-    "Float64",
-    "Float64MultiArray",
-    "Gid",
-    "Header",
-    "JointState",
-    "KeyValue",
-    "MultiArrayDimension",
-    "MultiArrayLayout",
-    "NodeEntitiesInfo",
-    "ParticipantEntitiesInfo",
-    "Time",
+    *sorted(n.rsplit("/", 1)[1] for n in MESSAGE_TYPES),
     "decode",
     "encode",
     "message_class",
@@ -56,195 +131,16 @@ __all__ = [
     "type_name_of",
 ]
 
-_NS_PER_S = 1_000_000_000
-_INT32_MIN, _INT32_MAX = -(2**31), 2**31 - 1
 
-
-# --- builtin_interfaces -------------------------------------------------------------------------
-
-
-@final
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    """``builtin_interfaces/msg/Time``: ``sec`` (int32, s) + ``nanosec`` (uint32, ns, < 1e9)."""
-
-    sec: types.int32 = 0
-    nanosec: types.uint32 = 0
-
-
-# --- std_msgs -----------------------------------------------------------------------------------
-
-
-@final
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    """``std_msgs/msg/Header``: acquisition time ``stamp`` and coordinate ``frame_id``."""
-
-    stamp: Time = field(default_factory=Time)
-    frame_id: str = ""
-
-
-@final
-@dataclass
-class Float64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
-    """``std_msgs/msg/Float64``."""
-
-    data: types.float64 = 0.0
-
-
-@final
-@dataclass
-class Bool(IdlStruct, typename="std_msgs::msg::dds_::Bool_"):
-    """``std_msgs/msg/Bool``."""
-
-    data: bool = False
-
-
-@final
-@dataclass
-class MultiArrayDimension(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
-    """``std_msgs/msg/MultiArrayDimension``: a ``label``, ``size`` and ``stride`` (uint32)."""
-
-    label: str = ""
-    size: types.uint32 = 0
-    stride: types.uint32 = 0
-
-
-@final
-@dataclass
-class MultiArrayLayout(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayLayout_"):
-    """``std_msgs/msg/MultiArrayLayout``: dimensions, then ``data_offset`` (uint32)."""
-
-    dim: types.sequence[MultiArrayDimension] = field(default_factory=list)
-    data_offset: types.uint32 = 0
-
-
-@final
-@dataclass
-class Float64MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
-    """``std_msgs/msg/Float64MultiArray``: a ``layout`` and ``float64[] data``."""
-
-    layout: MultiArrayLayout = field(default_factory=MultiArrayLayout)
-    data: types.sequence[types.float64] = field(default_factory=list)
-
-
-# --- sensor_msgs / rosgraph_msgs ----------------------------------------------------------------
-
-
-@final
-@dataclass
-class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    """``sensor_msgs/msg/JointState``: per joint position (rad), velocity (rad/s), effort (N·m)."""
-
-    header: Header = field(default_factory=Header)
-    name: types.sequence[str] = field(default_factory=list)
-    position: types.sequence[types.float64] = field(default_factory=list)
-    velocity: types.sequence[types.float64] = field(default_factory=list)
-    effort: types.sequence[types.float64] = field(default_factory=list)
-
-
-@final
-@dataclass
-class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
-    """``rosgraph_msgs/msg/Clock``: the simulated time published on ``/clock``."""
-
-    clock: Time = field(default_factory=Time)
-
-
-# --- diagnostic_msgs ----------------------------------------------------------------------------
-
-
-@final
-@dataclass
-class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
-    """``diagnostic_msgs/msg/KeyValue``."""
-
-    key: str = ""
-    value: str = ""
-
-
-@final
-@dataclass
-class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
-    """``diagnostic_msgs/msg/DiagnosticStatus``; ``level`` is a ROS ``byte`` (0..255)."""
-
-    OK = 0  # class constants, not fields: no annotation
-    WARN = 1
-    ERROR = 2
-    STALE = 3
-
-    level: types.byte = 0
-    name: str = ""
-    message: str = ""
-    hardware_id: str = ""
-    values: types.sequence[KeyValue] = field(default_factory=list)
-
-
-@final
-@dataclass
-class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
-    """``diagnostic_msgs/msg/DiagnosticArray``."""
-
-    header: Header = field(default_factory=Header)
-    status: types.sequence[DiagnosticStatus] = field(default_factory=list)
-
-
-# --- rmw_dds_common (graph discovery, ``ros_discovery_info``) -----------------------------------
-
-
-@final
-@dataclass
-class Gid(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
-    """``rmw_dds_common/msg/Gid``: Jazzy's ``char[16] data``, the entity's 16-byte DDS GUID."""
-
-    data: types.array[types.uint8, 16] = field(default_factory=lambda: bytes(16))
-
-
-@final
-@dataclass
-class NodeEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
-    """``rmw_dds_common/msg/NodeEntitiesInfo``: one node and the gids of its readers/writers."""
-
-    node_namespace: types.bounded_str[256] = ""
-    node_name: types.bounded_str[256] = ""
-    reader_gid_seq: types.sequence[Gid] = field(default_factory=list)
-    writer_gid_seq: types.sequence[Gid] = field(default_factory=list)
-
-
-@final
-@dataclass
-class ParticipantEntitiesInfo(
-    IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"
-):
-    """``rmw_dds_common/msg/ParticipantEntitiesInfo``: a participant's whole node snapshot."""
-
-    gid: Gid = field(default_factory=Gid)
-    node_entities_info_seq: types.sequence[NodeEntitiesInfo] = field(default_factory=list)
-
-
-#: ROS type name -> message class, for every type the rig uses.
-MESSAGE_TYPES: dict[str, type[IdlStruct]] = {
-    "builtin_interfaces/msg/Time": Time,
-    "std_msgs/msg/Header": Header,
-    "std_msgs/msg/Float64": Float64,
-    "std_msgs/msg/Bool": Bool,
-    "std_msgs/msg/MultiArrayDimension": MultiArrayDimension,
-    "std_msgs/msg/MultiArrayLayout": MultiArrayLayout,
-    "std_msgs/msg/Float64MultiArray": Float64MultiArray,
-    "sensor_msgs/msg/JointState": JointState,
-    "rosgraph_msgs/msg/Clock": Clock,
-    "diagnostic_msgs/msg/KeyValue": KeyValue,
-    "diagnostic_msgs/msg/DiagnosticStatus": DiagnosticStatus,
-    "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
-    "rmw_dds_common/msg/Gid": Gid,
-    "rmw_dds_common/msg/NodeEntitiesInfo": NodeEntitiesInfo,
-    "rmw_dds_common/msg/ParticipantEntitiesInfo": ParticipantEntitiesInfo,
-}
-_TYPE_NAMES: dict[type, str] = {cls: name for name, cls in MESSAGE_TYPES.items()}
-for _cls in MESSAGE_TYPES.values():
-    # cyclonedds builds its (de)serializers lazily; do it now so a type error shows at import
-    # and the first message on a 1 kHz loop is not the slow one
-    _cls.__idl__.populate()
+@functools.cache
+def service_wire_class(type_name: str) -> type[IdlStruct]:
+    """The DDS topic type of a service half (``pkg/srv/Name_Request``): the message with the
+    16-byte request header of the ROS service mapping in front, so that Cyclone's check of
+    incoming samples against the type accepts what a ROS client sends. Same DDS type name;
+    the rig's code never builds these, it handles the header as bytes
+    (:mod:`drillstring_sim.ros.dds._service`)."""
+    message_class(type_name)
+    return _build(type_name, request_header=True)
 
 
 def message_class(type_name: str) -> type[IdlStruct]:
@@ -257,7 +153,7 @@ def message_class(type_name: str) -> type[IdlStruct]:
     """
     try:
         return MESSAGE_TYPES[type_name]
-    except KeyError:
+    except (KeyError, TypeError):
         known = ", ".join(sorted(MESSAGE_TYPES))
         raise UnknownNameError(
             f"message type {type_name!r} is not one of the rig's message types ({known})"
@@ -303,6 +199,23 @@ def encode(msg: IdlStruct) -> bytes:
         ) from exc
 
 
+def check_classic_cdr(data: bytes | bytearray | memoryview, what: str) -> None:
+    """Raise ParameterError unless ``data`` starts with a classic CDR (XCDR1) header.
+
+    The one check of the encapsulation header: ``00 01`` (little endian) or ``00 00`` (big
+    endian), then two option bytes.
+    """
+    if len(data) < 4:
+        raise ParameterError(
+            f"{what}: {len(data)} bytes, needs at least the 4-byte CDR header"
+        )
+    if data[0] != 0 or data[1] not in (0, 1):
+        raise ParameterError(
+            f"{what}: encapsulation {bytes(data[:2]).hex()}: only classic CDR (XCDR1) is "
+            "accepted, a classic CDR header is 0001 (little endian) or 0000 (big endian)"
+        )
+
+
 def decode(type_name: str, data: bytes | bytearray | memoryview) -> IdlStruct:
     """Deserialize classic CDR bytes (with their 4-byte encapsulation header).
 
@@ -323,15 +236,7 @@ def decode(type_name: str, data: bytes | bytearray | memoryview) -> IdlStruct:
     """
     cls = message_class(type_name)
     raw = bytes(data)
-    if len(raw) < 4:
-        raise ParameterError(
-            f"{type_name} data of {len(raw)} bytes: needs at least the 4-byte CDR header"
-        )
-    if raw[0] != 0 or raw[1] not in (0, 1):
-        raise ParameterError(
-            f"{type_name} data encapsulation {raw[:2].hex()}: only classic CDR (XCDR1) is "
-            "accepted, header 0001 (little endian) or 0000 (big endian)"
-        )
+    check_classic_cdr(raw, f"{type_name} data")
     try:
         return cls.deserialize(raw)
     except Exception as exc:  # struct.error, IndexError, UnicodeDecodeError, ...
@@ -343,7 +248,7 @@ def decode(type_name: str, data: bytes | bytearray | memoryview) -> IdlStruct:
 # --- time stamps --------------------------------------------------------------------------------
 
 
-def stamp_from_ns(t_ns: int) -> Time:
+def stamp_from_ns(t_ns: int) -> Any:
     """``Time`` from integer nanoseconds; ``nanosec`` is always in [0, 1e9), also for t < 0.
 
     Raises
@@ -351,15 +256,15 @@ def stamp_from_ns(t_ns: int) -> Time:
     ParameterError
         If ``sec`` would fall outside int32 (about ±68 years from the epoch).
     """
-    sec, nanosec = divmod(int(t_ns), _NS_PER_S)
+    sec, nanosec = divmod(int(t_ns), NS_PER_S)
     if not _INT32_MIN <= sec <= _INT32_MAX:
         raise ParameterError(
             f"time {t_ns} ns: seconds {sec} outside builtin_interfaces/Time int32 range"
         )
-    return Time(sec=sec, nanosec=nanosec)
+    return Time(sec=sec, nanosec=nanosec)  # noqa: F821 (generated above)
 
 
-def stamp(t_seconds: float) -> Time:
+def stamp(t_seconds: float) -> Any:
     """``Time`` from seconds, rounded to the nearest nanosecond.
 
     ``nanosec`` is always in [0, 1e9): ``stamp(-0.25)`` is ``Time(sec=-1, nanosec=750000000)``,
@@ -380,21 +285,22 @@ def stamp(t_seconds: float) -> Time:
         raise ParameterError(f"time {t_seconds!r} s: must be finite")
     sec = math.floor(t_seconds)
     # t - floor(t) is exact in binary floating point, so only the final rounding loses anything
-    nanosec = round((t_seconds - sec) * _NS_PER_S)
-    if nanosec >= _NS_PER_S:
-        sec, nanosec = sec + 1, nanosec - _NS_PER_S
+    nanosec = round((t_seconds - sec) * NS_PER_S)
+    if nanosec >= NS_PER_S:
+        sec, nanosec = sec + 1, nanosec - NS_PER_S
     if not _INT32_MIN <= sec <= _INT32_MAX:
         raise ParameterError(
             f"time {t_seconds!r} s: seconds {sec} outside builtin_interfaces/Time int32 range"
         )
-    return Time(sec=int(sec), nanosec=int(nanosec))
+    return Time(sec=int(sec), nanosec=int(nanosec))  # noqa: F821 (generated above)
 
 
-def to_nanoseconds(t: Time) -> int:
+def to_nanoseconds(t: Any) -> int:
     """Integer nanoseconds of a ``Time`` (exact)."""
-    return t.sec * _NS_PER_S + t.nanosec
+    return t.sec * NS_PER_S + t.nanosec
 
 
-def to_seconds(t: Time) -> float:
-    """Seconds of a ``Time`` as a float (the inverse of :func:`stamp` to within 1 ns)."""
-    return t.sec + t.nanosec * 1e-9
+def to_seconds(t: Any) -> float:
+    """Seconds of a ``Time`` as :func:`drillstring_sim.timebase.ns_to_s` gives them (the one
+    ns -> s conversion), the inverse of :func:`stamp` to within 1 ns."""
+    return ns_to_s(to_nanoseconds(t))

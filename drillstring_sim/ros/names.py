@@ -29,6 +29,8 @@ NAMESPACE_MAX_LENGTH = TOPIC_MAX_LENGTH - 2
 NODE_NAME_MAX_LENGTH = 255
 #: Prefix rmw puts before the absolute ROS name of a topic on DDS.
 DDS_TOPIC_PREFIX = "rt"
+#: Prefixes (and suffixes) of a service's request and reply topics on DDS.
+DDS_REQUEST_PREFIX, DDS_REPLY_PREFIX = "rq", "rr"
 
 _ALNUM_UNDERSCORE = re.compile(r"[A-Za-z0-9_]*")
 _FULL_TOPIC_CHARS = re.compile(r"[A-Za-z0-9_/]*")
@@ -265,6 +267,21 @@ def dds_topic_name(ros_topic: str) -> str:
         If ``ros_topic`` is not a valid absolute topic name (resolve relative names first).
     """
     return DDS_TOPIC_PREFIX + validate_full_topic_name(ros_topic)
+
+
+def dds_service_topics(ros_service: str) -> tuple[str, str]:
+    """Request and reply DDS topics of an absolute service name (the rmw mapping).
+
+    >>> dds_service_topics("/ns/node/get_parameters")
+    ('rq/ns/node/get_parametersRequest', 'rr/ns/node/get_parametersReply')
+
+    Raises
+    ------
+    ParameterError
+        If ``ros_service`` is not a valid absolute name.
+    """
+    name = validate_full_topic_name(ros_service)
+    return f"{DDS_REQUEST_PREFIX}{name}Request", f"{DDS_REPLY_PREFIX}{name}Reply"
 
 
 def ros_topic_name(dds_topic: str) -> str:

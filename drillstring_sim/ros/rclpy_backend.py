@@ -23,7 +23,10 @@ from cyclonedds.idl import IdlStruct, types
 
 from drillstring_sim.errors import ParameterError, TransportError
 from drillstring_sim.ros import msgs
+from drillstring_sim.ros import qos as rig_qos
+from drillstring_sim.ros.parameters import OnChange, OnSet, ParameterSpec, Value
 from drillstring_sim.ros.qos import QosProfile
+from drillstring_sim.ros.ros_args import RosArgs
 from drillstring_sim.ros.transport import (
     Callback,
     Node,
@@ -149,9 +152,16 @@ def _rclpy_message_class(type_name: str) -> type:
 
 def rclpy_qos(profile: QosProfile) -> Any:
     """The ``rclpy.qos.QoSProfile`` for one of the rig's profiles."""
+    import math
+
+    from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+    extra = {}
+    if math.isfinite(profile.lifespan):
+        extra["lifespan"] = Duration(nanoseconds=round(profile.lifespan * 1e9))
     return QoSProfile(
+        **extra,
         history=HistoryPolicy.KEEP_ALL
         if profile.history == "keep_all"
         else HistoryPolicy.KEEP_LAST,
@@ -209,10 +219,15 @@ class RclpyPublisher(Publisher):
 
 
 class RclpySubscription(Subscription):
-    """An rclpy subscription whose callback gets :mod:`~drillstring_sim.ros.msgs` messages."""
+    """An rclpy subscription whose callback gets :mod:`~drillstring_sim.ros.msgs` messages.
+
+    ``seen`` (shared by the two subscriptions of a setpoint) makes it take each sample once:
+    publisher gid -> newest source time taken.
+    """
 
     def __init__(
-        self, node: RclpyNode, topic: str, type_name: str, qos: QosProfile, callback: Callback
+        self, node: RclpyNode, topic: str, type_name: str, qos: QosProfile, callback: Callback,
+        seen: dict | None = None,
     ) -> None:
         if not callable(callback):
             raise ParameterError(f"subscription callback for {topic!r} must be callable")
@@ -223,14 +238,24 @@ class RclpySubscription(Subscription):
         self._cls = msgs.message_class(type_name)
         self._callback = callback
         self._transport = node._transport
+        self._seen = seen
         self._sub = node._rcl.create_subscription(
             self._transport._converter.foreign_class(type_name),
             topic,
-            self._on_message,
+            self._on_message if seen is None else self._on_message_once,
             rclpy_qos(qos),
         )
         self.topic = getattr(self._sub, "topic_name", topic)
         self._closed = False
+
+    def _on_message_once(self, ros_msg: Any, info: Any) -> None:
+        key = bytes(info.get("publisher_gid", {}).get("data", b"")) if isinstance(
+            info.get("publisher_gid"), dict) else repr(info.get("publisher_gid"))
+        t = int(info.get("source_timestamp", 0))
+        if t <= self._seen.get(key, -1):
+            return
+        self._seen[key] = t
+        self._on_message(ros_msg)
 
     def _on_message(self, ros_msg: Any) -> None:
         if self._closed:
@@ -251,6 +276,13 @@ class RclpySubscription(Subscription):
         self._closed = True
         self._node._subscriptions.remove(self)
         self._node._rcl.destroy_subscription(self._sub)
+
+
+def _plain(value: Any) -> Any:
+    """rclpy parameter values as the rig's plain Python values (lists, not arrays)."""
+    if isinstance(value, (array.array, tuple)):
+        return list(value)
+    return value
 
 
 class RclpyNode(Node):
@@ -291,6 +323,66 @@ class RclpyNode(Node):
         self._subscriptions.append(sub)
         return sub
 
+    def create_setpoint_subscription(self, topic: str, msg_type_name: str,
+                                     callback: Callback) -> RclpySubscription:
+        self._check_open()
+        seen: dict = {}
+        q = rig_qos.LATCHED
+        name = self.resolve_topic_name(topic)
+        volatile = QosProfile(q.history, q.depth, "reliable", "volatile")
+        self._subscriptions.append(
+            RclpySubscription(self, name, msg_type_name, volatile, callback, seen))
+        sub = RclpySubscription(self, name, msg_type_name, q, callback, seen)
+        self._subscriptions.append(sub)
+        return sub
+
+    def declare_parameters(self, specs: list[ParameterSpec], *, on_set: OnSet | None = None,
+                           on_change: OnChange | None = None) -> dict[str, Value]:
+        """Real rclpy parameters with descriptors; rclpy applies the overrides itself (the
+        same ones: :func:`~drillstring_sim.ros.parameter_services.split_overrides` checks
+        them first, so both backends refuse the same start-up values)."""
+        from rcl_interfaces.msg import SetParametersResult
+
+        from drillstring_sim.ros.parameter_services import descriptor, split_overrides
+
+        self._check_open()
+        fqn = self.fully_qualified_name
+        _values, ignored = split_overrides(self._transport.ros_args, fqn, list(specs))
+        rcl = self._rcl
+        for spec in specs:
+            d = self._transport._converter.to_foreign(descriptor(spec))
+            rcl.declare_parameter(spec.name, spec.default, d)
+        names = [s.name for s in specs]
+
+        def check(params: list) -> Any:
+            if on_set is None:
+                return SetParametersResult(successful=True)
+            new = {n: rcl.get_parameter(n).value for n in names}
+            new.update((p.name, p.value) for p in params if p.name in new)
+            reason = on_set({n: _plain(v) for n, v in new.items()})
+            return SetParametersResult(successful=reason is None, reason=reason or "")
+
+        def applied(params: list) -> None:
+            if on_change is not None:
+                on_change({p.name: p.value for p in params if p.name in names})
+
+        rcl.add_on_set_parameters_callback(check)
+        rcl.add_post_set_parameters_callback(applied)
+        if ignored:
+            self.get_logger().warning("ignoring parameter(s) this node does not declare: %s",
+                                      ", ".join(ignored))
+        return {n: _plain(rcl.get_parameter(n).value) for n in names}
+
+    def get_logger(self) -> logging.Logger:
+        from drillstring_sim.ros.rosout import RclpyLogHandler, logger_name
+
+        log = logging.getLogger(logger_name(self.namespace, self.name))
+        log.propagate = False
+        log.setLevel(logging.DEBUG)  # rclpy's logger applies --log-level itself
+        if not any(isinstance(h, RclpyLogHandler) for h in log.handlers):
+            log.addHandler(RclpyLogHandler(self._rcl.get_logger()))
+        return log
+
     def close(self) -> None:
         if self._closed:
             return
@@ -309,8 +401,8 @@ class RclpyTransport(Transport):
     ----------
     domain_id : int, optional
         ROS domain id; default ``$ROS_DOMAIN_ID`` or 0.
-    args : list of str, optional
-        Command-line arguments for ``rclpy.init`` (``--ros-args`` remaps, params files).
+    ros_args : RosArgs, optional
+        The process's ROS arguments; their ``ros`` list goes to ``rclpy.init``.
 
     Raises
     ------
@@ -320,8 +412,9 @@ class RclpyTransport(Transport):
 
     backend = "rclpy"
 
-    def __init__(self, domain_id: int | None = None, *, args: list[str] | None = None) -> None:
+    def __init__(self, domain_id: int | None = None, *, ros_args: RosArgs | None = None) -> None:
         self.domain_id = resolve_domain_id(domain_id)
+        self.ros_args = ros_args or RosArgs()
         try:
             import rclpy
             from rclpy.context import Context
@@ -331,7 +424,9 @@ class RclpyTransport(Transport):
                 f"rclpy backend: rclpy is not importable ({exc}); source a ROS 2 Jazzy install"
             ) from exc
         self._context = Context()
-        rclpy.init(args=args, context=self._context, domain_id=self.domain_id)
+        # rclpy applies the ROS arguments natively (remaps, overrides, logging switches)
+        rclpy.init(args=["drillstring", *self.ros_args.ros], context=self._context,
+                   domain_id=self.domain_id)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._converter = MessageConverter(cache(_rclpy_message_class))
         self._nodes: list[RclpyNode] = []

@@ -37,7 +37,9 @@ from typing import Any, Literal
 
 from drillstring_sim.errors import ParameterError, TransportError, UnknownNameError
 from drillstring_sim.ros import names
+from drillstring_sim.ros.parameters import OnChange, OnSet, ParameterSpec, Value
 from drillstring_sim.ros.qos import QosProfile
+from drillstring_sim.ros.ros_args import RosArgs
 
 #: A subscription callback: takes one :mod:`~drillstring_sim.ros.msgs` message.
 Callback = Callable[[Any], None]
@@ -190,17 +192,44 @@ class Subscription(ABC):
         """Destroy the subscription; idempotent. No callback runs after it returns."""
 
 
+class Service(ABC):
+    """Serves one ROS service (DDS backend: the ``rq``/``rr`` topic pair of the ROS mapping).
+
+    Attributes
+    ----------
+    name : str
+        Absolute service name, e.g. ``/drillstring/drillstring_plant/get_parameters``.
+    type_name : str
+        ROS service type, e.g. ``rcl_interfaces/srv/GetParameters``.
+    request_count : int
+        Requests answered so far.
+    """
+
+    name: str
+    type_name: str
+    request_count: int = 0
+
+    @abstractmethod
+    def close(self) -> None:
+        """Stop serving; idempotent."""
+
+
 class Node(ABC):
-    """A ROS node: a name in a namespace owning publishers and subscriptions.
+    """A ROS node: a name in a namespace owning publishers, subscriptions and parameters.
 
     Nodes come from :meth:`Transport.create_node`. Spinning a node spins its whole
-    transport (every node's callbacks), as an rclpy executor holding all nodes would.
+    transport (every node's callbacks), as an rclpy executor holding all nodes would. The
+    transport's ROS arguments apply to it as rcl applies them: ``__node`` / ``__ns`` remaps to
+    its name and namespace, topic remaps to every name it resolves, parameter overrides to
+    :meth:`declare_parameters`.
     """
 
     def __init__(self, transport: Transport, name: str, namespace: str) -> None:
         self._transport = transport
-        self._name = names.validate_node_name(name)
-        self._namespace = names.normalize_namespace(namespace)
+        args = transport.ros_args
+        given = names.validate_node_name(name)
+        self._name = names.validate_node_name(args.node_name(given))
+        self._namespace = args.namespace(names.normalize_namespace(namespace), given)
 
     @property
     def name(self) -> str:
@@ -223,9 +252,15 @@ class Node(ABC):
         return self._transport
 
     def resolve_topic_name(self, topic: str) -> str:
-        """Expand ``topic`` under this node: relative names go below the namespace, ``~``
-        below the node (see :func:`drillstring_sim.ros.names.resolve_topic_name`)."""
-        return names.resolve_topic_name(topic, self._namespace, self._name)
+        """Expand ``topic`` under this node (relative names go below the namespace, ``~``
+        below the node; :func:`drillstring_sim.ros.names.resolve_topic_name`), then apply the
+        first matching ``-r`` remap rule."""
+        return self._transport.ros_args.remap_name(topic, self._name, self._namespace)
+
+    def resolve_service_name(self, service: str) -> str:
+        """As :meth:`resolve_topic_name`, with the remap rules for services."""
+        return self._transport.ros_args.remap_name(service, self._name, self._namespace,
+                                                   "service")
 
     @abstractmethod
     def create_publisher(self, topic: str, msg_type_name: str, qos: QosProfile) -> Publisher:
@@ -256,6 +291,40 @@ class Node(ABC):
         TransportError
             If the node is closed or the middleware fails.
         """
+
+    @abstractmethod
+    def create_setpoint_subscription(self, topic: str, msg_type_name: str,
+                                     callback: Callback) -> Subscription:
+        """Subscribe to a latched setpoint (``wob``, ``controller/enable``) from any publisher.
+
+        ROS publishers offer setpoints either latched (TRANSIENT_LOCAL, as the rig's own and
+        ``ros2 topic pub --qos-durability transient_local``) or VOLATILE (``ros2 topic pub``'s
+        default). One TRANSIENT_LOCAL reader would refuse the second kind; one VOLATILE reader
+        would miss the value latched before it joined. The subscription takes both, each
+        sample once, in the order written.
+        """
+
+    @abstractmethod
+    def declare_parameters(self, specs: list[ParameterSpec], *, on_set: OnSet | None = None,
+                           on_change: OnChange | None = None) -> dict[str, Value]:
+        """Declare the node's ROS parameters; returns their values after the overrides.
+
+        The parameters are then reachable as any ROS node's (``ros2 param list/get/set/
+        describe/dump/load``); ``use_sim_time`` is declared too. A change is checked against
+        the spec (type, range, read-only), then by ``on_set(new_values) -> reason or None``;
+        accepted changes go to ``on_change(changed)`` in the spinning thread.
+
+        Raises
+        ------
+        ConfigError
+            An override of the wrong type or out of range, or one that names a parameter
+            the node does not declare from a node key without wildcards (a typo).
+        """
+
+    @abstractmethod
+    def get_logger(self) -> Any:
+        """The node's ``logging.Logger`` (named as rcl names it), with the handlers the ROS
+        arguments ask for: stdout, ``/rosout``, the log file."""
 
     def spin_once(self, timeout_s: float = 0.0) -> int:
         """Same as :meth:`Transport.spin_once` on this node's transport."""
@@ -292,6 +361,8 @@ class Transport(ABC):
 
     backend: str
     domain_id: int
+    #: The process's ROS arguments (remaps, parameter overrides, logging switches).
+    ros_args: RosArgs
 
     @abstractmethod
     def create_node(self, name: str, namespace: str = "/") -> Node:
@@ -357,7 +428,8 @@ def rclpy_available() -> bool:
     return True
 
 
-def create_transport(backend: Backend = "auto", domain_id: int | None = None) -> Transport:
+def create_transport(backend: Backend = "auto", domain_id: int | None = None, *,
+                     args: RosArgs | None = None) -> Transport:
     """Open a transport.
 
     Parameters
@@ -366,6 +438,8 @@ def create_transport(backend: Backend = "auto", domain_id: int | None = None) ->
         ``"auto"`` picks rclpy when ``import rclpy`` works, else Cyclone DDS.
     domain_id : int, optional
         ROS domain id; default ``$ROS_DOMAIN_ID`` or 0.
+    args : RosArgs, optional
+        The process's ROS arguments (:func:`drillstring_sim.ros.ros_args.parse_ros_args`).
 
     Raises
     ------
@@ -389,7 +463,7 @@ def create_transport(backend: Backend = "auto", domain_id: int | None = None) ->
             )
         from drillstring_sim.ros.rclpy_backend import RclpyTransport
 
-        return RclpyTransport(domain_id=domain_id)
+        return RclpyTransport(domain_id=domain_id, ros_args=args)
     from drillstring_sim.ros.dds import DdsTransport
 
-    return DdsTransport(domain_id=domain_id)
+    return DdsTransport(domain_id=domain_id, ros_args=args)

@@ -90,11 +90,10 @@ def test_stateful_laws_in_the_node_core_reproduce_the_offline_commands(law):
     from dataclasses import replace
 
     from drillstring_control.config import controller_from_params
-    from drillstring_sim.params_file import node_params
-    from drillstring_sim.scenario import CONTROLLER_NODE, packaged_params, preset
+    from drillstring_sim.scenario import CONTROLLER_FQN, node_values, packaged_params, preset
     from drillstring_sim.simulate import simulate
 
-    params = {**node_params(packaged_params(), CONTROLLER_NODE), "controller": law}
+    params = {**node_values(packaged_params(), CONTROLLER_FQN), "controller": law}
     base = preset("fig3_pd")
     sc = replace(base.with_overrides(duration=40.0, control_mode="sampled"),
                  controller=controller_from_params(params))

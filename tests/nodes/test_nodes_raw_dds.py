@@ -175,12 +175,16 @@ def test_plant_topics_seen_by_an_independent_raw_endpoint(rawdds, nodes, h):
     (diag_pub,) = find(raw.publications, "rt/diagnostics")
     assert diag_pub.type_name == "diagnostic_msgs::msg::dds_::DiagnosticArray_"
     # and its readers
-    (wob_sub,) = find(raw.subscriptions, "rt/drillstring/wob")
-    assert wob_sub.type_name == "std_msgs::msg::dds_::Float64_"
-    assert wob_sub.qos[Policy.Durability] == Policy.Durability.TransientLocal
-    assert wob_sub.qos[Policy.History] == Policy.History.KeepLast(1)
-    assert wob_sub.qos[Policy.Reliability] == Policy.Reliability.Reliable(
-        max_blocking_time=INFINITE)
+    # WOB takes latched and volatile publishers alike: a TRANSIENT_LOCAL reader (the value
+    # latched before the plant joined) and a VOLATILE one (`ros2 topic pub`'s default)
+    wob_subs = find(raw.subscriptions, "rt/drillstring/wob")
+    assert sorted(str(w.qos[Policy.Durability]) for w in wob_subs) == sorted(
+        [str(Policy.Durability.TransientLocal), str(Policy.Durability.Volatile)])
+    for wob_sub in wob_subs:
+        assert wob_sub.type_name == "std_msgs::msg::dds_::Float64_"
+        assert wob_sub.qos[Policy.History] == Policy.History.KeepLast(1)
+        assert wob_sub.qos[Policy.Reliability] == Policy.Reliability.Reliable(
+            max_blocking_time=INFINITE)
     (tq_sub,) = find(raw.subscriptions, "rt/drillstring/table_torque")
     assert tq_sub.qos[Policy.History] == Policy.History.KeepLast(10)
     assert tq_sub.qos[Policy.DataRepresentation] == Policy.DataRepresentation(

@@ -14,12 +14,11 @@ from drillstring_sim.nodes._rig_core import (
     EventSchedule,
     LiveResult,
     controller_params,
-    plant_params,
     write_params_file,
 )
-from drillstring_sim.params_file import load_params, node_params
-from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
-from drillstring_sim.scenario import CONTROLLER_NODE, PLANT_NODE, Scenario, preset
+from drillstring_sim.plant_config import PlantConfig, plant_config_from_params, plant_params
+from drillstring_sim.ros.params_file import load_params
+from drillstring_sim.scenario import CONTROLLER_FQN, PLANT_FQN, Scenario, node_values, preset
 
 MS = 1_000_000
 
@@ -31,8 +30,12 @@ def test_params_file_round_trip_is_exact(tmp_path):
                         torque_limit=9000.0)
     f = write_params_file(tmp_path / "p.yaml", plant_params(cfg), controller_params(ctrl))
     doc = load_params(f)
-    assert plant_config_from_params(node_params(doc, PLANT_NODE)) == cfg
-    assert controller_from_params(node_params(doc, CONTROLLER_NODE)) == ctrl
+    assert plant_config_from_params(node_values(doc, PLANT_FQN)) == cfg
+    assert controller_from_params(node_values(doc, CONTROLLER_FQN)) == ctrl
+    # keyed by the nodes' names in the namespace given: another rig's nodes take nothing
+    g = write_params_file(tmp_path / "q.yaml", plant_params(cfg), controller_params(ctrl), "/rig2")
+    assert node_values(load_params(g), PLANT_FQN) == {}
+    assert plant_config_from_params(node_values(load_params(g), "/rig2/drillstring_plant")) == cfg
     inf = controller_from_params(controller_params(ctrl, t_on=math.inf))
     assert inf == replace(ctrl, t_on=math.inf)
     const = ConstantTorque(1.5)

@@ -137,8 +137,9 @@ def test_unknown_topic_is_exit_2(tmp_path):
 
 def _small_file_limit() -> None:
     # The file-size limit stands in for a full disk: write(2) fails with EFBIG
-    # (Python ignores SIGXFSZ), exactly like ENOSPC for the writer.
-    resource.setrlimit(resource.RLIMIT_FSIZE, (30_000, 30_000))
+    # (Python ignores SIGXFSZ), exactly like ENOSPC for the writer. 100 kB holds the first
+    # one-second chunks (~35 kB each at this rate) but not the whole 6 s run.
+    resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, 100_000))
 
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs preexec_fn")

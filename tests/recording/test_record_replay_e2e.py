@@ -121,17 +121,19 @@ def test_live_lockstep_rig_recording_is_the_offline_sampled_run(sim_bag, tmp_pat
 def test_replayed_joint_states_into_a_fresh_controller_reproduce_the_commands(
     raw, procs, sim_bag, tmp_path
 ):
-    from drillstring_sim.nodes._rig_core import controller_params, plant_params, write_params_file
+    from drillstring_sim.nodes._rig_core import controller_params, write_params_file
+    from drillstring_sim.plant_config import plant_params
     from drillstring_sim.scenario import load_scenario
 
     sc = load_scenario("fig3_pd")
-    params = write_params_file(tmp_path / "params.yaml", plant_params(sc.plant),
-                               controller_params(sc.controller))
     ns = "/ctrltest"  # its own namespace: nothing else on the domain talks to it
+    params = write_params_file(tmp_path / "params.yaml", plant_params(sc.plant),
+                               controller_params(sc.controller), ns)
     torque = Receiver(raw, f"rt{ns}/table_torque", RawFloat64, raw_qos(keep_all=True))
     ctrl = procs(cli("drillstring_control.nodes.controller", "--ros-args", "--params-file",
                      str(params), "-r", f"__ns:={ns}"))
-    ctrl.expect_stderr(f"in {ns}")  # its start-up log: node and subscriptions exist
+    # its start-up log: node, parameters (t_on 33 s from the file) and subscriptions exist
+    ctrl.expect_stderr(f"{ns}/drillstring_controller: PDController")
     # 30..35 s of the run (the PD law is stateless, so a fresh controller may join mid-run),
     # at 200 samples/s: the controller's KEEP_LAST 10 reader never overflows
     run(*cli("drillstring_sim.nodes.replay", str(sim_bag), "--topics", f"{NS}/joint_states",

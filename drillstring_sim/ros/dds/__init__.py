@@ -14,6 +14,7 @@ from drillstring_sim.ros.dds.config import (
 from drillstring_sim.ros.dds.transport import (
     DdsNode,
     DdsPublisher,
+    DdsService,
     DdsSubscription,
     DdsTransport,
     RawSample,
@@ -25,6 +26,7 @@ __all__ = [
     "ConfigChoice",
     "DdsNode",
     "DdsPublisher",
+    "DdsService",
     "DdsSubscription",
     "DdsTransport",
     "RawSample",

@@ -13,17 +13,18 @@ from __future__ import annotations
 from cyclonedds._clayer import ddspy_take, ddspy_write
 from cyclonedds.core import DDSException
 
-from drillstring_sim.errors import ParameterError, TransportError
+from drillstring_sim.errors import TransportError
 
 
-def take_raw(reader_ref: int, mask: int, max_samples: int) -> list[tuple[bytes, bool, int]]:
+def take_raw(reader_ref: int, mask: int, max_samples: int) -> list[tuple[bytes, bool, int, int]]:
     """Take up to ``max_samples`` samples matching ``mask``.
 
     Returns
     -------
-    list of (bytes, bool, int)
-        Serialized sample (with CDR header), whether it carries data (``valid_data``), and
-        the writer's source timestamp (ns since the Unix epoch).
+    list of (bytes, bool, int, int)
+        Serialized sample (with CDR header), whether it carries data (``valid_data``), the
+        writer's source timestamp (ns since the Unix epoch) and the writer's instance handle
+        (``publication_handle``).
 
     Raises
     ------
@@ -33,16 +34,8 @@ def take_raw(reader_ref: int, mask: int, max_samples: int) -> list[tuple[bytes, 
     ret = ddspy_take(reader_ref, mask, max_samples)
     if isinstance(ret, int):
         raise TransportError(f"DDS take failed: {DDSException(ret)}")
-    return [(data, info.valid_data, info.source_timestamp) for data, info in ret]
-
-
-def check_classic_cdr(data: bytes, what: str) -> None:
-    """Raise ParameterError unless ``data`` starts with a classic CDR (XCDR1) header."""
-    if len(data) < 4 or data[0] != 0 or data[1] not in (0, 1):
-        raise ParameterError(
-            f"{what}: data must start with a classic CDR header 0001 or 0000 (XCDR1), "
-            f"got {bytes(data[:4]).hex() or 'nothing'}"
-        )
+    return [(data, info.valid_data, info.source_timestamp, info.publication_handle)
+            for data, info in ret]
 
 
 def write_raw(writer_ref: int, data: bytes) -> None:

@@ -1,59 +1,69 @@
-"""The Cyclone DDS backend: ROS 2 nodes, publishers and subscriptions without rclpy.
+"""The Cyclone DDS backend: ROS 2 nodes, topics, services, parameters and logs without rclpy.
 
 One :class:`DdsTransport` is one DDS participant (as one rclpy context is for rmw), holding
 any number of nodes. Endpoints follow the ROS 2 DDS mapping (``rt`` + absolute topic,
-``pkg::msg::dds_::Name_`` types, XCDR1, rmw's QoS), and the node graph is announced on
-``ros_discovery_info``, so ``ros2 node list`` / ``ros2 topic info -v`` on a Jazzy machine show
-these nodes like any other.
+``pkg::msg::dds_::Name_`` types, XCDR1, rmw's QoS; services as ``rq``/``rr`` topic pairs), and
+the node graph is announced on ``ros_discovery_info``, so ``ros2 node list``, ``ros2 topic
+info -v``, ``ros2 node info`` and ``ros2 param`` on a Jazzy machine treat these nodes like any
+other.
 
-Spinning waits on one WaitSet holding a ReadCondition per subscription and a GuardCondition
-for :meth:`DdsTransport.interrupt`, and runs callbacks in the caller's thread.
+Spinning waits on one WaitSet holding a ReadCondition per reader and a GuardCondition for
+:meth:`DdsTransport.interrupt`, and runs callbacks in the caller's thread.
 """
 
 from __future__ import annotations
 
 import atexit
 import logging
+import sys
 import threading
 import time
 import weakref
-from dataclasses import dataclass
 from typing import Any
 
 from cyclonedds.core import (
     DDSException,
     GuardCondition,
     InstanceState,
-    ReadCondition,
     SampleState,
     ViewState,
     WaitSet,
 )
+from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.pub import DataWriter
-from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
-from drillstring_sim.errors import ParameterError, TransportError
-from drillstring_sim.ros import codec, msgs, names
+from drillstring_sim.errors import TransportError
+from drillstring_sim.ros import msgs, names, qos, rosout
 from drillstring_sim.ros.dds import config
-from drillstring_sim.ros.dds._discovery import GraphAnnouncer, gid_of
-from drillstring_sim.ros.dds._qos import endpoint_qos, participant_qos
-from drillstring_sim.ros.dds._raw import check_classic_cdr, take_raw, write_raw
-from drillstring_sim.ros.qos import QosProfile
-from drillstring_sim.ros.transport import (
-    Callback,
-    Node,
-    Publisher,
-    Subscription,
-    Transport,
-    resolve_domain_id,
+from drillstring_sim.ros.dds._discovery import GraphAnnouncer
+from drillstring_sim.ros.dds._pubsub import (
+    DdsAdaptiveSubscription,
+    DdsPublisher,
+    DdsSetpointSubscription,
+    DdsSubscription,
+    RawSample,
+    delete_entity,
 )
+from drillstring_sim.ros.dds._qos import participant_qos, profile_of
+from drillstring_sim.ros.dds._service import DdsService, Handler, service_id
+from drillstring_sim.ros.parameters import (
+    USE_SIM_TIME,
+    OnChange,
+    OnSet,
+    ParameterSpec,
+    ParameterTable,
+    Value,
+)
+from drillstring_sim.ros.qos import QosProfile
+from drillstring_sim.ros.ros_args import RosArgs
+from drillstring_sim.ros.transport import Callback, Node, Transport, resolve_domain_id
+
+__all__ = ["DdsNode", "DdsPublisher", "DdsService", "DdsSubscription", "DdsTransport",
+           "RawSample"]
 
 _log = logging.getLogger(__name__)
 _ANY_STATE = SampleState.Any | ViewState.Any | InstanceState.Any
-#: Samples taken per subscription per dispatch; the spin loop comes back for more.
-_TAKE_BATCH = 256
 #: Longest single WaitSet wait (ns): Python handles Ctrl-C only between waits.
 _MAX_WAIT_NS = 1_000_000_000
 
@@ -69,182 +79,6 @@ def _close_all() -> None:
         transport.close()
 
 
-@dataclass(frozen=True)
-class RawSample:
-    """What a raw subscription's callback gets (see :meth:`DdsNode.create_raw_subscription`).
-
-    Attributes
-    ----------
-    data : bytes
-        The sample as it arrived: classic CDR with its 4-byte header (possibly zero-padded
-        to a multiple of 4 bytes by the writer).
-    source_timestamp_ns : int
-        The writer's timestamp, ns since the Unix epoch.
-    """
-
-    data: bytes
-    source_timestamp_ns: int
-
-
-def _delete(entity: Any) -> None:
-    # cyclonedds deletes the C entity only in __del__ (at garbage collection); do it now so
-    # remote peers see the endpoint leave at once. A later __del__ is then a no-op.
-    try:
-        entity.__del__()
-    except DDSException:  # already gone with its parent
-        pass
-
-
-class DdsPublisher(Publisher):
-    """A DDS DataWriter for one ROS topic (see :class:`~drillstring_sim.ros.transport.Publisher`)."""
-
-    def __init__(self, node: DdsNode, topic: str, type_name: str, qos: QosProfile) -> None:
-        self.topic, self.type_name, self.qos = topic, type_name, qos
-        self._node = node
-        self._cls = msgs.message_class(type_name)
-        dds_topic = node._transport._topic(topic, type_name)
-        try:
-            self._writer = DataWriter(
-                node._transport._participant, dds_topic, endpoint_qos(qos, type_name)
-            )
-        except DDSException as exc:
-            raise TransportError(f"cannot create DDS writer on {topic!r}: {exc}") from exc
-        self.gid = gid_of(self._writer)
-        self._closed = False
-        self._fast = codec.has_fast_encoder(self._cls)
-
-    def _send(self, msg: Any) -> None:
-        if self._fast:  # the hot types: the project's own XCDR1 encoder, same bytes, 5x faster
-            write_raw(self._writer._ref, codec.encode(msg))
-            return
-        try:
-            self._writer.write(msg)
-        except DDSException as exc:
-            raise TransportError(f"DDS write on {self.topic!r} failed: {exc}") from exc
-        except Exception as exc:  # cyclonedds raises a bare Exception for a bad field value
-            raise ParameterError(
-                f"cannot publish {msg!r} on {self.topic!r}: a field does not fit its type ({exc})"
-            ) from exc
-
-    def publish_raw(self, data: bytes) -> None:
-        """Send already-serialized classic CDR (header included), e.g. bytes from a bag.
-
-        DDS backend only. The bytes are not decoded; Cyclone checks them against the type.
-
-        Raises
-        ------
-        ParameterError
-            If ``data`` does not start with a classic CDR (XCDR1) header.
-        TransportError
-            If the publisher is closed or Cyclone rejects the sample.
-        """
-        check_classic_cdr(data, f"raw sample for {self.topic!r}")
-        if self._closed:
-            raise TransportError(f"publisher on {self.topic!r} is closed")
-        write_raw(self._writer._ref, data)
-
-    def matched_count(self) -> int:
-        if self._closed:
-            return 0
-        return self._writer.get_publication_matched_status().current_count
-
-    def wait_for_acks(self, timeout_s: float) -> bool:
-        if self._closed:
-            raise TransportError(f"publisher on {self.topic!r} is closed")
-        # DataWriter.wait_for_acks raises AttributeError on timeout in cyclonedds 11.0.1
-        # (it compares with a name the Exception class lacks): call the C layer it wraps
-        ret = self._writer._wait_for_acks(self._writer._ref, max(0, int(timeout_s * 1e9)))
-        if ret == 0:
-            return True
-        if ret == DDSException.DDS_RETCODE_TIMEOUT:
-            return False
-        raise TransportError(f"DDS wait for acks on {self.topic!r} failed: {DDSException(ret)}")
-
-    def close(self) -> None:
-        if self._closed:
-            return
-        self._closed = True
-        self._node._forget(self)
-        _delete(self._writer)
-
-    def __repr__(self) -> str:
-        return f"<DdsPublisher {self.topic} [{self.type_name}]>"
-
-
-class DdsSubscription(Subscription):
-    """A DDS DataReader for one ROS topic (see
-    :class:`~drillstring_sim.ros.transport.Subscription`)."""
-
-    def __init__(
-        self,
-        node: DdsNode,
-        topic: str,
-        type_name: str,
-        qos: QosProfile,
-        callback: Callback,
-        *,
-        raw: bool = False,
-    ) -> None:
-        if not callable(callback):
-            raise ParameterError(f"subscription callback for {topic!r} must be callable")
-        self.topic, self.type_name, self.qos = topic, type_name, qos
-        self.received_count = 0
-        self.invalid_count = 0
-        self._node = node
-        self._callback = callback
-        self._raw = raw
-        self._logged_malformed = False
-        transport = node._transport
-        dds_topic = transport._topic(topic, type_name)
-        try:
-            self._reader = DataReader(
-                transport._participant, dds_topic, endpoint_qos(qos, type_name)
-            )
-            self._condition = ReadCondition(self._reader, _ANY_STATE)
-        except DDSException as exc:
-            raise TransportError(f"cannot create DDS reader on {topic!r}: {exc}") from exc
-        self._reader_ref = self._reader._ref
-        self.gid = gid_of(self._reader)
-        self._closed = False
-
-    def _drain(self) -> int:
-        """Take what is waiting and run the callback per valid message; returns callbacks run."""
-        samples = take_raw(self._reader_ref, _ANY_STATE, _TAKE_BATCH)
-        delivered = 0
-        for data, valid, source_ns in samples:
-            if self._closed:
-                break
-            if not valid:  # a writer unregistered/disposed: state change only, no data
-                self.invalid_count += 1
-                continue
-            try:
-                if self._raw:
-                    check_classic_cdr(data, f"sample on {self.topic!r}")
-                    msg = RawSample(data, source_ns)
-                else:
-                    msg = codec.decode(self.type_name, data)
-            except ParameterError as exc:
-                self.invalid_count += 1
-                if not self._logged_malformed:
-                    self._logged_malformed = True
-                    _log.warning("dropping malformed sample on %s: %s", self.topic, exc)
-                continue
-            self.received_count += 1
-            delivered += 1
-            self._callback(msg)
-        return delivered
-
-    def close(self) -> None:
-        if self._closed:
-            return
-        self._closed = True
-        self._node._forget(self)
-        _delete(self._reader)
-
-    def __repr__(self) -> str:
-        return f"<DdsSubscription {self.topic} [{self.type_name}]>"
-
-
 class DdsNode(Node):
     """A ROS node on a :class:`DdsTransport` (see :class:`~drillstring_sim.ros.transport.Node`)."""
 
@@ -254,6 +88,9 @@ class DdsNode(Node):
         super().__init__(transport, name, namespace)
         self._publishers: list[DdsPublisher] = []
         self._subscriptions: list[DdsSubscription] = []
+        self._services: list[DdsService] = []
+        self.parameters: ParameterTable | None = None
+        self._logger: logging.Logger | None = None
         self._closed = False
 
     def _check_open(self) -> None:
@@ -267,19 +104,35 @@ class DdsNode(Node):
         self._transport._announce()
         return pub
 
-    def create_subscription(
-        self, topic: str, msg_type_name: str, qos: QosProfile, callback: Callback
-    ) -> DdsSubscription:
-        self._check_open()
-        sub = DdsSubscription(self, self.resolve_topic_name(topic), msg_type_name, qos, callback)
+    def _add(self, sub: DdsSubscription) -> DdsSubscription:
         self._subscriptions.append(sub)
         self._transport._attach(sub)
         self._transport._announce()
         return sub
 
-    def create_raw_subscription(
-        self, topic: str, msg_type_name: str, qos: QosProfile, callback: Callback
-    ) -> DdsSubscription:
+    def create_subscription(self, topic: str, msg_type_name: str, qos: QosProfile,
+                            callback: Callback) -> DdsSubscription:
+        self._check_open()
+        return self._add(DdsSubscription(self, self.resolve_topic_name(topic), msg_type_name,
+                                         qos, callback))
+
+    def create_setpoint_subscription(self, topic: str, msg_type_name: str,
+                                     callback: Callback) -> DdsSubscription:
+        self._check_open()
+        return self._add(DdsSetpointSubscription(self, self.resolve_topic_name(topic),
+                                                 msg_type_name, qos.LATCHED, callback))
+
+    def create_adaptive_subscription(self, topic: str, msg_type_name: str, callback: Callback,
+                                     *, raw: bool = True) -> DdsSubscription:
+        """Subscribe as a recorder does: with readers that adapt to the publishers discovery
+        finds (rosbag2's rule; see :class:`~drillstring_sim.ros.dds._pubsub.DdsAdaptiveSubscription`).
+        ``raw`` hands the callback :class:`RawSample` objects."""
+        self._check_open()
+        return self._add(DdsAdaptiveSubscription(self, self.resolve_topic_name(topic),
+                                                 msg_type_name, callback, raw=raw))
+
+    def create_raw_subscription(self, topic: str, msg_type_name: str, qos: QosProfile,
+                                callback: Callback) -> DdsSubscription:
         """Like :meth:`create_subscription`, but ``callback`` gets a :class:`RawSample` (the
         CDR bytes as received and the source timestamp) instead of a decoded message.
 
@@ -287,17 +140,53 @@ class DdsNode(Node):
         in ``invalid_count`` and dropped; the body is not decoded.
         """
         self._check_open()
-        sub = DdsSubscription(
-            self, self.resolve_topic_name(topic), msg_type_name, qos, callback, raw=True
-        )
-        self._subscriptions.append(sub)
-        self._transport._attach(sub)
-        self._transport._announce()
-        return sub
+        return self._add(DdsSubscription(self, self.resolve_topic_name(topic), msg_type_name,
+                                         qos, callback, raw=True))
 
-    def _forget(self, endpoint: DdsPublisher | DdsSubscription) -> None:
+    def create_service(self, service: str, srv_type_name: str, handler: Handler,
+                       qos: QosProfile = qos.PARAMETERS) -> DdsService:
+        """Serve ``srv_type_name`` (``pkg/srv/Name``) on ``service`` (resolved under this node);
+        ``handler(request) -> response`` runs while the transport spins."""
+        self._check_open()
+        t = self._transport
+        srv = DdsService(self, self.resolve_service_name(service), srv_type_name, handler, qos,
+                         service_id(t.participant_gid, t._next_service_counter()))
+        self._services.append(srv)
+        t._attach(srv)
+        t._announce()
+        return srv
+
+    def declare_parameters(self, specs: list[ParameterSpec], *, on_set: OnSet | None = None,
+                           on_change: OnChange | None = None) -> dict[str, Value]:
+        self._check_open()
+        if self.parameters is not None:
+            raise TransportError(f"node {self.fully_qualified_name} declared its parameters "
+                                 "already")
+        from drillstring_sim.ros.parameter_services import ParameterServices, split_overrides
+
+        all_specs = [*specs, USE_SIM_TIME] if all(s.name != "use_sim_time" for s in specs) \
+            else list(specs)
+        fqn = self.fully_qualified_name
+        overrides, ignored = split_overrides(self._transport.ros_args, fqn, all_specs)
+        self.parameters = ParameterTable(fqn, all_specs, overrides, on_set=on_set,
+                                         on_change=on_change)
+        self._param_services = ParameterServices(self, self.parameters)
+        if ignored:
+            self.get_logger().warning("ignoring parameter(s) this node does not declare: %s",
+                                      ", ".join(ignored))
+        return dict(self.parameters.values)
+
+    def get_logger(self) -> logging.Logger:
+        if self._logger is None:
+            self._logger = _node_logger(self)
+        return self._logger
+
+    def _forget(self, endpoint: Any) -> None:
         if isinstance(endpoint, DdsSubscription):
             self._subscriptions.remove(endpoint)
+            self._transport._detach(endpoint)
+        elif isinstance(endpoint, DdsService):
+            self._services.remove(endpoint)
             self._transport._detach(endpoint)
         else:
             self._publishers.remove(endpoint)
@@ -305,20 +194,52 @@ class DdsNode(Node):
             self._transport._announce()
 
     def _record(self) -> tuple[str, str, list[bytes], list[bytes]]:
-        return (
-            self.namespace,
-            self.name,
-            [s.gid for s in self._subscriptions],
-            [p.gid for p in self._publishers],
-        )
+        readers = [g for s in self._subscriptions for g in s.gids]
+        readers += [s.reader_gid for s in self._services]
+        writers = [p.gid for p in self._publishers] + [s.writer_gid for s in self._services]
+        return self.namespace, self.name, readers, writers
 
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
-        for endpoint in [*self._publishers, *self._subscriptions]:
+        if self._logger is not None:  # no /rosout publishing from a closed node
+            for h in list(self._logger.handlers):
+                if isinstance(h, rosout.RosoutHandler):
+                    self._logger.removeHandler(h)
+        for endpoint in [*self._publishers, *self._subscriptions, *self._services]:
             endpoint.close()
         self._transport._forget(self)
+
+
+def _node_logger(node: DdsNode) -> logging.Logger:
+    """The node's logger with rcl's handlers, as the ROS arguments switch them."""
+    args = node.transport.ros_args
+    log = logging.getLogger(rosout.logger_name(node.namespace, node.name))
+    log.propagate = False
+    level = args.log_levels.get(log.name, args.log_levels.get("", logging.INFO)) or logging.INFO
+    log.setLevel(level)
+    for h in list(log.handlers):
+        log.removeHandler(h)
+    fmt = rosout.RosFormatter()
+    if args.stdout_logs:
+        h = logging.StreamHandler(sys.stderr)
+        h.setFormatter(fmt)
+        log.addHandler(h)
+    if args.rosout_logs:
+        log.addHandler(rosout.RosoutHandler(node.create_publisher(
+            "/rosout", "rcl_interfaces/msg/Log", qos.ROSOUT)))
+    if args.external_lib_logs:
+        try:
+            path = rosout.log_file(args.log_file_name or node.name)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            h = logging.FileHandler(path, encoding="utf-8")
+        except OSError as e:  # an unwritable log folder costs the file, not the node
+            log.warning("no log file (%s); logging to stderr and /rosout only", e)
+        else:
+            h.setFormatter(fmt)
+            log.addHandler(h)
+    return log
 
 
 class DdsTransport(Transport):
@@ -332,6 +253,8 @@ class DdsTransport(Transport):
         ``True`` to use Cyclone's network defaults instead of loopback-only discovery
         (default: ``$DRILLSTRING_DDS_NETWORK``); a set ``CYCLONEDDS_URI`` always wins.
         See :mod:`drillstring_sim.ros.dds.config`.
+    ros_args : RosArgs, optional
+        The process's ROS arguments (remaps, parameter overrides, logging, enclave).
 
     Attributes
     ----------
@@ -342,17 +265,16 @@ class DdsTransport(Transport):
     """
 
     backend = "dds"
+    _any_state = _ANY_STATE
 
-    def __init__(
-        self,
-        domain_id: int | None = None,
-        *,
-        network: bool | None = None,
-    ) -> None:
+    def __init__(self, domain_id: int | None = None, *, network: bool | None = None,
+                 ros_args: RosArgs | None = None) -> None:
         self.domain_id = resolve_domain_id(domain_id)
+        self.ros_args = ros_args or RosArgs()
         self.config = config.ensure_domain(self.domain_id, network=network)
         try:
-            self._participant = DomainParticipant(self.domain_id, qos=participant_qos())
+            self._participant = DomainParticipant(
+                self.domain_id, qos=participant_qos(self.ros_args.enclave or "/"))
             self._waitset = WaitSet(self._participant)
             self._guard = GuardCondition(self._participant)
             self._waitset.attach(self._guard)
@@ -363,8 +285,11 @@ class DdsTransport(Transport):
             ) from exc
         self.participant_gid = self._graph.gid
         self._nodes: list[DdsNode] = []
-        self._subs: tuple[DdsSubscription, ...] = ()
+        self._readers: tuple[Any, ...] = ()  # subscriptions and services, in creation order
         self._topics: dict[str, tuple[Topic, str]] = {}
+        self._service_counter = 0
+        self._pub_reader: BuiltinDataReader | None = None  # DCPSPublication, made when needed
+        self._publications: dict[Any, tuple[str, QosProfile]] = {}
         self._lock = threading.Lock()
         self._closed = False
         _open_transports.add(self)
@@ -380,28 +305,50 @@ class DdsTransport(Transport):
         self._announce()
         return node
 
-    def _topic(self, ros_topic: str, type_name: str) -> Topic:
-        known = self._topics.get(ros_topic)
+    def _topic(self, dds_name: str, type_name: str, cls: type | None = None) -> Topic:
+        """The DDS topic ``dds_name`` of ``type_name`` (its message class, or ``cls``)."""
+        known = self._topics.get(dds_name)
         if known is not None:
             if known[1] != type_name:
                 raise TransportError(
-                    f"topic {ros_topic!r} already carries {known[1]} in this process; "
+                    f"DDS topic {dds_name!r} already carries {known[1]} in this process; "
                     f"cannot also use it for {type_name}"
                 )
             return known[0]
-        topic = Topic(
-            self._participant, names.dds_topic_name(ros_topic), msgs.message_class(type_name)
-        )
-        self._topics[ros_topic] = (topic, type_name)
+        topic = Topic(self._participant, dds_name, cls or msgs.message_class(type_name))
+        self._topics[dds_name] = (topic, type_name)
         return topic
 
-    def _attach(self, sub: DdsSubscription) -> None:
-        self._waitset.attach(sub._condition)
-        self._subs = (*self._subs, sub)
+    def _next_service_counter(self) -> int:
+        self._service_counter += 1
+        return self._service_counter
 
-    def _detach(self, sub: DdsSubscription) -> None:
-        self._waitset.detach(sub._condition)
-        self._subs = tuple(s for s in self._subs if s is not sub)
+    def _attach(self, reader: Any) -> None:
+        for condition in reader.conditions:
+            self._waitset.attach(condition)
+        self._readers = (*self._readers, reader)
+
+    def _add_condition(self, condition: Any) -> None:
+        """A reader added to an existing subscription (an adaptive one)."""
+        self._waitset.attach(condition)
+
+    def publications(self, topic: str) -> list[QosProfile]:
+        """What the writers on ROS topic ``topic`` offer, as DDS discovery knows them now
+        (this participant's own writers included)."""
+        if self._pub_reader is None:
+            self._pub_reader = BuiltinDataReader(self._participant, BuiltinTopicDcpsPublication)
+        for e in self._pub_reader.take(N=1024):
+            if e.topic_name is None or e.sample_info.instance_state != InstanceState.Alive:
+                self._publications.pop(e.key, None)
+            else:
+                self._publications[e.key] = (e.topic_name, profile_of(e.qos))
+        dds_name = names.dds_topic_name(topic)
+        return [q for t, q in self._publications.values() if t == dds_name]
+
+    def _detach(self, reader: Any) -> None:
+        for condition in reader.conditions:
+            self._waitset.detach(condition)
+        self._readers = tuple(r for r in self._readers if r is not reader)
 
     def _forget(self, node: DdsNode) -> None:
         self._nodes.remove(node)
@@ -422,9 +369,9 @@ class DdsTransport(Transport):
 
     def _dispatch(self) -> int:
         count = 0
-        for sub in self._subs:  # a snapshot: callbacks may add or close subscriptions
-            if not sub._closed:
-                count += sub._drain()
+        for reader in self._readers:  # a snapshot: callbacks may add or close endpoints
+            if not reader._closed:
+                count += reader._drain()
         return count
 
     def _wait(self, deadline: float) -> int | None:
@@ -476,8 +423,9 @@ class DdsTransport(Transport):
             node.close()
         self._closed = True
         _open_transports.discard(self)
-        _delete(self._participant)  # deletes every reader, writer and condition with it
+        delete_entity(self._participant)  # deletes every reader, writer and condition with it
 
     def __repr__(self) -> str:
         state = "closed" if self._closed else f"{len(self._nodes)} nodes"
         return f"<DdsTransport domain {self.domain_id} ({self.config.source}), {state}>"
+
