@@ -25,8 +25,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PREFIX = Path(os.environ.get("DRILLSTRING_JAZZY_PREFIX", "/opt/jazzy"))
 SKIP_REASON = (f"no ROS 2 Jazzy at {PREFIX} (run ../shared/jazzy/install.sh; .ci/run does)")
-#: Domains of the Jazzy tests: 170..199, clear of the node tests' 201..232.
-_BASE = random.SystemRandom().randint(170, 190)
+#: Domains of the Jazzy tests: even ids 170..198, clear of the node tests' 201..232 and of the
+#: odd ids the transport tests give a raw Cyclone domain of their own in this process.
+_IDS = list(range(170, 200, 2))
+random.SystemRandom().shuffle(_IDS)
 _next = [0]
 
 
@@ -40,9 +42,20 @@ needs_jazzy = [pytest.mark.jazzy,
 
 
 def new_domain() -> int:
-    d = _BASE + _next[0] % 10
-    _next[0] += 1
-    return d
+    """The next domain id, one this process can run the project's transport on (a test module
+    may hold a raw Cyclone domain of another configuration on some id: skip those)."""
+    from drillstring_sim.errors import TransportError
+    from drillstring_sim.ros.dds import config
+
+    for _ in range(len(_IDS)):
+        d = _IDS[_next[0] % len(_IDS)]
+        _next[0] += 1
+        try:
+            config.ensure_domain(d)
+        except TransportError:
+            continue
+        return d
+    raise RuntimeError("no domain id left for the Jazzy tests")
 
 
 @functools.cache

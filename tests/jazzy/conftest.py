@@ -15,8 +15,13 @@ PAPER = str(jazzy_env.ROOT / "config" / "paper.yaml")
 
 
 @pytest.fixture
-def domain() -> int:
-    return jazzy_env.new_domain()
+def domain() -> Iterator[int]:
+    """The test's domain; afterwards the ros2 daemons some CLI verbs start there are stopped
+    (one per domain and RMW: they would outlive the test)."""
+    d = jazzy_env.new_domain()
+    yield d
+    for rmw in ("rmw_cyclonedds_cpp", "rmw_fastrtps_cpp"):
+        jazzy_env.ros2("daemon", "stop", domain=d, rmw=rmw, check=False)
 
 
 @pytest.fixture

@@ -70,7 +70,8 @@ def test_graph_node_list_info_topics_and_types(domain, start_rig):
 def test_echo_and_hz(domain, start_rig):
     start_rig()
     wait_nodes(domain, PLANT)
-    echo = ros2(domain, "topic", "echo", "/drillstring/joint_states", "--once", timeout=40).stdout
+    echo = ros2(domain, "topic", "echo", "/drillstring/joint_states", "sensor_msgs/msg/JointState",
+                "--once", timeout=40).stdout
     msg = yaml.safe_load(echo.split("---")[0])
     assert msg["name"] == ["rotary_table", "drill_pipe", "drill_collar", "bit"]
     assert len(msg["velocity"]) == 4
