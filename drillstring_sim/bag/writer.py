@@ -30,8 +30,6 @@ from __future__ import annotations
 
 import operator
 import os
-import re
-import secrets
 import time
 from collections.abc import Callable, Iterable, Mapping
 from importlib.metadata import PackageNotFoundError, version
@@ -41,10 +39,10 @@ from typing import IO, TYPE_CHECKING, Literal
 
 from mcap.writer import CompressionType, IndexType, Writer
 
-from drillstring_sim.bag.qos_yaml import dump_offered_qos
-from drillstring_sim.errors import BagError, ParameterError, UnknownNameError
+from drillstring_sim.bag._target import BagTarget
+from drillstring_sim.bag._topics import TopicTable, topic_entry
+from drillstring_sim.errors import BagError, ParameterError
 from drillstring_sim.ros.qos import QosProfile
-from drillstring_sim.ros.typesupport import msgdef, schema_name, type_hash
 
 if TYPE_CHECKING:  # typing.Self is 3.11+; annotations are strings at runtime
     from typing_extensions import Self
@@ -56,8 +54,6 @@ _COMPRESSION = {
     "lz4": CompressionType.LZ4,
     "none": CompressionType.NONE,
 }
-#: Fully qualified ROS 2 topic name: ``/token(/token)*``, tokens not starting with a digit.
-_TOPIC_RE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)+$")
 #: Classic CDR (XCDR1) encapsulation ids: big and little endian. Jazzy RMWs speak only these.
 _CDR_HEADERS = (b"\x00\x00", b"\x00\x01")
 _U64 = 2**64
@@ -145,19 +141,8 @@ class BagWriter:
             )
         self._flush_interval = flush_interval_s
         self._clock = clock
-        self._path: Path | None = None
-        self._tmp: Path | None = None
-        self._owns_stream = False
-        if isinstance(target, (str, os.PathLike)):
-            self._path = Path(target)
-            self._stream = self._open_file(self._path, atomic)
-            self._owns_stream = True
-        elif callable(getattr(target, "write", None)):
-            self._stream = target
-        else:
-            raise ParameterError(f"target {target!r}: must be a path or a writable binary stream")
-        self._schemas: dict[tuple[str, str, bytes], int] = {}
-        self._channels: dict[str, tuple[int, str, str, Mapping[str, str]]] = {}
+        self._target = BagTarget(target, atomic)
+        self._stream = self._target.stream
         self._count = 0
         self._pending = 0
         self._closed = False
@@ -177,10 +162,11 @@ class BagWriter:
                 enable_data_crcs=True,
             )
             self._mcap.start(profile="ros2", library=LIBRARY)
+            self._topics = TopicTable(self._mcap)
             self._stream.flush()  # the header is on disk before the first message
         except OSError as exc:
             self._discard()
-            raise self._error("write", exc) from exc
+            raise self._target.error("write", exc) from exc
         except BaseException:
             self._discard()  # e.g. a compression library missing: leave no temporary file
             raise
@@ -190,7 +176,7 @@ class BagWriter:
     @property
     def path(self) -> Path | None:
         """The final path (``None`` for a stream target)."""
-        return self._path
+        return self._target.path
 
     @property
     def message_count(self) -> int:
@@ -231,25 +217,7 @@ class BagWriter:
         BagError
             If the topic is already registered with another type or QoS, or on an I/O error.
         """
-        if not isinstance(topic, str) or not _TOPIC_RE.match(topic) or "__" in topic:
-            raise ParameterError(
-                f"topic {topic!r}: must be a fully qualified ROS name like '/ns/name'"
-            )
-        profiles = [qos] if isinstance(qos, QosProfile) else list(qos)
-        for p in profiles:
-            if not isinstance(p, QosProfile):
-                raise ParameterError(f"qos {p!r} for {topic}: must be a QosProfile")
-        metadata = {
-            "offered_qos_profiles": dump_offered_qos(profiles),
-            "topic_type_hash": type_hash(type_name),
-        }
-        return self._register(
-            topic,
-            schema_name(type_name),
-            "ros2msg",
-            msgdef(type_name).encode(),
-            metadata,
-        )
+        return self._register(*topic_entry(topic, type_name, qos))
 
     def write(
         self,
@@ -285,12 +253,7 @@ class BagWriter:
             If the writer is closed, or on an I/O error (e.g. disk full).
         """
         self._check_open()
-        try:
-            channel_id = self._channels[topic][0]
-        except (KeyError, TypeError):
-            raise UnknownNameError(
-                f"topic {topic!r} is not registered in this bag; call add_topic first"
-            ) from None
+        channel_id = self._topics.channel_id(topic)
         if not isinstance(data, (bytes, bytearray, memoryview)):
             raise ParameterError(f"data for {topic}: must be bytes, got {type(data).__name__}")
         header = bytes(data[:2])
@@ -353,15 +316,7 @@ class BagWriter:
             return
         try:
             self._mcap.finish()
-            self._stream.flush()
-            if self._owns_stream:
-                # One fsync at close so the rename never exposes a file whose data is not on
-                # disk yet; the periodic flushes stay fsync-free.
-                os.fsync(self._stream.fileno())
-                self._stream.close()
-            if self._tmp is not None and self._path is not None:
-                os.replace(self._tmp, self._path)
-                self._tmp = None
+            self._target.commit()  # the one fsync; the periodic flushes stay fsync-free
         except OSError as exc:
             raise self._fail("write", exc) from exc
         self._closed = True
@@ -377,7 +332,7 @@ class BagWriter:
     ) -> None:
         if exc_type is None:
             self.close()
-        elif self._tmp is not None:
+        elif self._target.tmp is not None:
             self._discard()
         elif not self._closed:
             # Non-atomic: keep what was recorded readable; the original exception wins.
@@ -387,9 +342,10 @@ class BagWriter:
                 self._discard()
 
     def __repr__(self) -> str:
-        where = self._path if self._path is not None else type(self._stream).__name__
+        t = self._target
+        where = t.path if t.path is not None else type(t.stream).__name__
         state = "closed" if self._closed else "open"
-        return f"<BagWriter {where} {state}, {len(self._channels)} topics, {self._count} msgs>"
+        return f"<BagWriter {where} {state}, {len(self._topics)} topics, {self._count} msgs>"
 
     # -- package-internal ----------------------------------------------------------------
 
@@ -404,84 +360,30 @@ class BagWriter:
     ) -> int:
         """Register a schema (deduplicated) and a channel; used by :meth:`add_topic` and repair."""
         self._check_open()
-        if message_encoding != "cdr":
-            raise BagError(
-                f"topic {topic}: message encoding {message_encoding!r}; rosbag2 needs every "
-                "channel in one serialization format, 'cdr'"
-            )
-        known = self._channels.get(topic)
-        if known is not None:
-            if known[1:] == (schema, message_encoding, dict(metadata)):
-                return known[0]
-            raise BagError(
-                f"topic {topic} is already registered with type {known[1]} and other QoS or "
-                f"hash; cannot register it again as {schema}"
-            )
-        key = (schema, schema_encoding, schema_data)
         try:
-            schema_id = self._schemas.get(key)
-            if schema_id is None:
-                schema_id = self._mcap.register_schema(schema, schema_encoding, schema_data)
-                self._schemas[key] = schema_id
-            channel_id = self._mcap.register_channel(
-                topic, message_encoding, schema_id, dict(metadata)
+            return self._topics.register(
+                topic, schema, schema_encoding, schema_data, metadata, message_encoding
             )
         except OSError as exc:
+            if isinstance(exc, BagError):
+                raise  # a registration conflict, not an I/O error: the file stays usable
             raise self._fail("write", exc) from exc
-        self._channels[topic] = (channel_id, schema, message_encoding, dict(metadata))
-        return channel_id
 
     # -- private ------------------------------------------------------------------------------
 
-    def _open_file(self, path: Path, atomic: bool) -> IO[bytes]:
-        if path.is_dir():
-            raise BagError(f"cannot create bag {path}: is a directory")
-        if not atomic:
-            try:
-                return open(path, "wb")  # closed in close() or _discard()
-            except OSError as exc:
-                raise self._error("create", exc) from exc
-        # O_EXCL with a random name, not tempfile.mkstemp: mkstemp forces mode 0600, and the
-        # renamed bag should get the usual umask-derived permissions.
-        for _ in range(16):
-            tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.part"
-            try:
-                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-            except FileExistsError:
-                continue
-            except OSError as exc:
-                raise self._error("create", exc) from exc
-            self._tmp = tmp
-            return os.fdopen(fd, "wb")
-        raise BagError(f"cannot create bag {path}: no free temporary name in {path.parent}")
-
     def _check_open(self) -> None:
         if self._closed:
-            raise BagError(f"bag {self._path or '<stream>'} is closed")
-
-    def _error(self, action: str, exc: OSError) -> BagError:
-        reason = exc.strerror or str(exc)
-        return BagError(f"cannot {action} bag {self._path or '<stream>'}: {reason}")
+            raise BagError(f"bag {self._target.name} is closed")
 
     def _fail(self, action: str, exc: OSError) -> BagError:
         """An I/O error mid-write: abandon the file (atomic: remove the temp file)."""
-        err = self._error(action, exc)
+        err = self._target.error(action, exc)
         self._discard()
         return err
 
     def _discard(self) -> None:
         self._closed = True
-        if self._owns_stream:
-            try:
-                self._stream.close()
-            except OSError:
-                pass  # e.g. ENOSPC again while flushing the buffer; the file is being dropped
-        if self._tmp is not None:
-            try:
-                os.unlink(self._tmp)
-            except FileNotFoundError:
-                pass
-            self._tmp = None
+        self._target.discard()
 
 
 def _time(value: object, name: str) -> int:

@@ -45,31 +45,42 @@ def _put_string(out: bytearray, s: str) -> None:
     out += b"\0"
 
 
-def _put_doubles(out: bytearray, values: Any) -> None:
+def _put_doubles(out: bytearray, values: Any) -> int:
+    """Append a float64 sequence; returns the byte offset of its first element."""
     n = len(values)
     _pad(out, 4)
     out += _U32_LE.pack(n)
     if n:
         _pad(out, 8)
+    at = len(out)
+    if n:
         out += struct.pack(f"<{n}d", *values)
+    return at
 
 
 def _encode_float64(msg: msgs.Float64) -> bytes:
     return _LE_HEADER + _F64_LE.pack(msg.data)
 
 
+def _put_joint_state(
+    out: bytearray, sec: int, nanosec: int, frame_id: str, names: Any,
+    position: Any, velocity: Any, effort: Any,
+) -> tuple[int, int, int]:
+    """Append a JointState body; returns the offsets of position, velocity and effort."""
+    out += _STAMP_LE.pack(sec, nanosec)
+    _put_string(out, frame_id)
+    _pad(out, 4)
+    out += _U32_LE.pack(len(names))
+    for name in names:
+        _put_string(out, name)
+    return (_put_doubles(out, position), _put_doubles(out, velocity), _put_doubles(out, effort))
+
+
 def _encode_joint_state(msg: msgs.JointState) -> bytes:
     header = msg.header
     out = bytearray(_LE_HEADER)
-    out += _STAMP_LE.pack(header.stamp.sec, header.stamp.nanosec)
-    _put_string(out, header.frame_id)
-    _pad(out, 4)
-    out += _U32_LE.pack(len(msg.name))
-    for name in msg.name:
-        _put_string(out, name)
-    _put_doubles(out, msg.position)
-    _put_doubles(out, msg.velocity)
-    _put_doubles(out, msg.effort)
+    _put_joint_state(out, header.stamp.sec, header.stamp.nanosec, header.frame_id, msg.name,
+                     msg.position, msg.velocity, msg.effort)
     return bytes(out)
 
 
@@ -103,6 +114,153 @@ def encode(msg: Any) -> bytes:
         raise ParameterError(
             f"cannot encode {type(msg).__name__} {msg!r}: a field does not fit its ROS type ({exc})"
         ) from exc
+
+
+# --- bulk encoding: many samples of one fixed layout at once (offline bags) ------------------
+
+
+class JointStateLayout:
+    """The fixed XCDR1 layout of JointState samples with one set of joint names.
+
+    Once the names and ``frame_id`` are known, every sample with one value per joint in
+    ``position``, ``velocity`` and ``effort`` has the same size and the same bytes except the
+    stamp and the doubles, so a whole run encodes as one numpy array: row ``k`` is byte for
+    byte :func:`encode` of the ``k``-th message (the layout is built by the same writer).
+
+    Parameters
+    ----------
+    names : sequence of str
+        Joint names, in message order.
+    frame_id : str
+        ``header.frame_id`` of every sample.
+
+    Raises
+    ------
+    ParameterError
+        If a name or the frame id is not a string.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> layout = JointStateLayout(["table", "bit"])
+    >>> rows = layout.encode(np.array([1_500_000_000]), np.zeros((1, 2)), np.ones((1, 2)),
+    ...                      np.zeros((1, 2)))
+    >>> rows.shape == (1, layout.size)
+    True
+    >>> m = msgs.JointState(header=msgs.Header(stamp=msgs.Time(sec=1, nanosec=500_000_000),
+    ...                     frame_id=""), name=["table", "bit"], position=[0.0, 0.0],
+    ...                     velocity=[1.0, 1.0], effort=[0.0, 0.0])
+    >>> rows[0].tobytes() == encode(m)
+    True
+    """
+
+    def __init__(self, names: Any, frame_id: str = "") -> None:
+        import numpy as np
+
+        self.names = tuple(names)
+        for what in (*self.names, frame_id):
+            if not isinstance(what, str):
+                raise ParameterError(f"joint name or frame_id {what!r}: must be a string")
+        self.frame_id = frame_id
+        n = len(self.names)
+        out = bytearray(_LE_HEADER)
+        offsets = _put_joint_state(out, 0, 0, frame_id, self.names, [0.0] * n, [0.0] * n,
+                                   [0.0] * n)
+        #: Bytes per serialized sample, header included.
+        self.size = len(out)
+        self._template = np.frombuffer(bytes(out), dtype=np.uint8)
+        arrays = ["position", "velocity", "effort"] if n else []  # no field for 0 doubles
+        self._dtype = np.dtype({
+            "names": ["sec", "nanosec", *arrays],
+            "formats": ["<i4", "<u4", *[("<f8", (n,))] * len(arrays)],
+            "offsets": [len(_LE_HEADER), len(_LE_HEADER) + 4, *offsets[: len(arrays)]],
+            "itemsize": self.size,
+        })
+
+    def encode(self, stamp_ns: Any, position: Any, velocity: Any, effort: Any) -> Any:
+        """Serialize ``len(stamp_ns)`` samples; returns a ``(n, size)`` uint8 array.
+
+        Parameters
+        ----------
+        stamp_ns : (n,) int array, ns
+            ``header.stamp`` of each sample (sim time).
+        position, velocity, effort : (n, N) float arrays, rad, rad/s, N·m
+            One value per joint (``N = len(names)``), cast to float64.
+
+        Raises
+        ------
+        ParameterError
+            If a shape does not match, or a stamp's seconds fall outside int32.
+        """
+        import numpy as np
+
+        sec, nanosec = stamps_from_ns_array(stamp_ns)
+        n, joints = len(sec), len(self.names)
+        out = np.empty((n, self.size), dtype=np.uint8)
+        out[:] = self._template
+        view = out.reshape(-1).view(self._dtype)
+        view["sec"] = sec
+        view["nanosec"] = nanosec
+        for field, values in (("position", position), ("velocity", velocity),
+                              ("effort", effort)):
+            a = np.asarray(values, dtype=np.float64)
+            if a.shape != (n, joints):
+                raise ParameterError(
+                    f"JointState {field} of shape {a.shape}: must be ({n}, {joints}), one value "
+                    "per joint and sample"
+                )
+            if joints:
+                view[field] = a
+        return out
+
+
+def encode_float64_array(values: Any) -> Any:
+    """``std_msgs/Float64`` of every value at once: a ``(n, 12)`` uint8 array.
+
+    Row ``k`` is byte for byte :func:`encode` of ``Float64(data=values[k])``.
+
+    Raises
+    ------
+    ParameterError
+        If ``values`` is not one-dimensional.
+    """
+    import numpy as np
+
+    a = np.asarray(values, dtype=np.float64)
+    if a.ndim != 1:
+        raise ParameterError(f"Float64 values of shape {a.shape}: must be one-dimensional")
+    out = np.empty((len(a), len(_LE_HEADER) + 8), dtype=np.uint8)
+    out[:, : len(_LE_HEADER)] = np.frombuffer(_LE_HEADER, dtype=np.uint8)
+    out[:, len(_LE_HEADER):] = a.astype("<f8").reshape(-1, 1).view(np.uint8)
+    return out
+
+
+def stamps_from_ns_array(t_ns: Any) -> tuple[Any, Any]:
+    """``builtin_interfaces/Time`` fields ``(sec, nanosec)`` of integer ns, as int64 arrays.
+
+    Element by element :func:`msgs.stamp_from_ns`: ``nanosec`` in [0, 1e9), also for t < 0.
+
+    Raises
+    ------
+    ParameterError
+        If ``t_ns`` is not a one-dimensional integer array, or a ``sec`` falls outside int32.
+    """
+    import numpy as np
+
+    from drillstring_sim.timebase import ns_to_stamp_array
+
+    t = np.asarray(t_ns)
+    if t.ndim != 1 or not np.issubdtype(t.dtype, np.integer):
+        raise ParameterError(
+            f"stamps of shape {t.shape} and dtype {t.dtype}: must be a 1-D integer array of ns"
+        )
+    sec, nanosec = ns_to_stamp_array(t)
+    if len(sec) and not (sec.min() >= -(2**31) and sec.max() < 2**31):
+        bad = int(t[(sec < -(2**31)) | (sec >= 2**31)][0])
+        raise ParameterError(
+            f"time {bad} ns: seconds outside builtin_interfaces/Time int32 range"
+        )
+    return sec, nanosec
 
 
 # --- decoding (either byte order) -------------------------------------------------------------
