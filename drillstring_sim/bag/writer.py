@@ -129,12 +129,7 @@ class BagWriter:
         atomic: bool = True,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        if compression not in _COMPRESSION:
-            raise ParameterError(
-                f"compression {compression!r}: must be one of {', '.join(_COMPRESSION)}"
-            )
-        if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
-            raise ParameterError(f"chunk_size {chunk_size!r}: must be an integer >= 1 (bytes)")
+        check_chunking(compression, chunk_size)
         if flush_interval_s is not None and not flush_interval_s >= 0:
             raise ParameterError(
                 f"flush_interval_s {flush_interval_s!r}: must be >= 0 s or None"
@@ -384,6 +379,22 @@ class BagWriter:
     def _discard(self) -> None:
         self._closed = True
         self._target.discard()
+
+
+def check_chunking(compression: object, chunk_size: object) -> None:
+    """Check the chunk options every bag writer takes.
+
+    Raises
+    ------
+    ParameterError
+        On an unknown compression or a non-positive ``chunk_size``.
+    """
+    if compression not in _COMPRESSION:
+        raise ParameterError(
+            f"compression {compression!r}: must be one of {', '.join(_COMPRESSION)}"
+        )
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise ParameterError(f"chunk_size {chunk_size!r}: must be an integer >= 1 (bytes)")
 
 
 def _time(value: object, name: str) -> int:
