@@ -18,16 +18,28 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
-from typing import Any
+from functools import cache
+from typing import TYPE_CHECKING, Any
 
 from drillstring_sim.errors import ParameterError
-from drillstring_sim.ros import msgs
+
+if TYPE_CHECKING:
+    from drillstring_sim.ros import msgs
 
 _LE_HEADER = b"\x00\x01\x00\x00"
 _U32 = {"<": struct.Struct("<I"), ">": struct.Struct(">I")}
 _STAMP = {"<": struct.Struct("<iI"), ">": struct.Struct(">iI")}
 _F64 = {"<": struct.Struct("<d"), ">": struct.Struct(">d")}
 _U32_LE, _STAMP_LE, _F64_LE = _U32["<"], _STAMP["<"], _F64["<"]
+
+
+@cache
+def _msgs():
+    """:mod:`drillstring_sim.ros.msgs`, imported on first use: it pulls in cyclonedds (~90 ms),
+    which the bulk encoders (an offline bag) never need."""
+    from drillstring_sim.ros import msgs
+
+    return msgs
 
 
 # --- encoding (always little endian, as every ROS 2 writer on x86/ARM) ------------------------
@@ -84,15 +96,15 @@ def _encode_joint_state(msg: msgs.JointState) -> bytes:
     return bytes(out)
 
 
-_ENCODERS: dict[type, Callable[[Any], bytes]] = {
-    msgs.Float64: _encode_float64,
-    msgs.JointState: _encode_joint_state,
-}
+@cache
+def _encoders() -> dict[type, Callable[[Any], bytes]]:
+    m = _msgs()
+    return {m.Float64: _encode_float64, m.JointState: _encode_joint_state}
 
 
 def has_fast_encoder(cls: type) -> bool:
     """Whether :func:`encode` has a hand-written encoder for message class ``cls``."""
-    return cls in _ENCODERS
+    return cls in _encoders()
 
 
 def encode(msg: Any) -> bytes:
@@ -105,9 +117,9 @@ def encode(msg: Any) -> bytes:
     ParameterError
         If a field does not fit its ROS type.
     """
-    fast = _ENCODERS.get(type(msg))
+    fast = _encoders().get(type(msg))
     if fast is None:
-        return msgs.encode(msg)
+        return _msgs().encode(msg)
     try:
         return fast(msg)
     except (struct.error, TypeError, AttributeError, UnicodeEncodeError) as exc:
@@ -142,6 +154,7 @@ class JointStateLayout:
     Examples
     --------
     >>> import numpy as np
+    >>> from drillstring_sim.ros import msgs
     >>> layout = JointStateLayout(["table", "bit"])
     >>> rows = layout.encode(np.array([1_500_000_000]), np.zeros((1, 2)), np.ones((1, 2)),
     ...                      np.zeros((1, 2)))
@@ -315,7 +328,7 @@ class _Reader:
 
 def _decode_float64(r: _Reader) -> msgs.Float64:
     r.need(8, "Float64.data")
-    return msgs.Float64(data=_F64[r.e].unpack_from(r.data, r.pos)[0])
+    return _msgs().Float64(data=_F64[r.e].unpack_from(r.data, r.pos)[0])
 
 
 def _decode_joint_state(r: _Reader) -> msgs.JointState:
@@ -327,8 +340,9 @@ def _decode_joint_state(r: _Reader) -> msgs.JointState:
     # every string takes at least 5 bytes: a huge count in a short sample is malformed
     r.need(5 * count, "JointState.name")
     names = [r.string(f"JointState.name[{i}]") for i in range(count)]
-    return msgs.JointState(
-        header=msgs.Header(stamp=msgs.Time(sec=sec, nanosec=nanosec), frame_id=frame_id),
+    m = _msgs()
+    return m.JointState(
+        header=m.Header(stamp=m.Time(sec=sec, nanosec=nanosec), frame_id=frame_id),
         name=names,
         position=r.doubles("JointState.position"),
         velocity=r.doubles("JointState.velocity"),
@@ -354,10 +368,10 @@ def decode(type_name: str, data: bytes | bytearray | memoryview) -> Any:
     """
     fast = _DECODERS.get(type_name)
     if fast is None:
-        return msgs.decode(type_name, data)
+        return _msgs().decode(type_name, data)
     raw = bytes(data)
     if len(raw) < 4 or raw[0] != 0 or raw[1] not in (0, 1):
-        return msgs.decode(type_name, raw)  # the reference words the header errors
+        return _msgs().decode(type_name, raw)  # the reference words the header errors
     try:
         return fast(_Reader(raw, "<" if raw[1] == 1 else ">"))
     except ParameterError as exc:
