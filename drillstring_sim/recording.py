@@ -10,20 +10,25 @@ time at exact multiples of the publish period:
 * ``wob`` (std_msgs/Float64, N).
 
 The bag is written to a temporary name and renamed when complete (the bag
-writer's atomic mode), so a failed run leaves no file.
+writer's atomic mode), so a failed run leaves no file. An offline run knows every
+sample up front, so :func:`write_result_bag` encodes and writes them a block at a
+time; :func:`write_result_bag_per_message` is the same bag written message by
+message, the reference it is tested against.
 """
 
 from __future__ import annotations
 
 import os
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
 import numpy as np
 
+from drillstring_sim.bag.block_writer import BagBlockWriter
 from drillstring_sim.bag.writer import BagWriter
+from drillstring_sim.errors import ParameterError
 from drillstring_sim.result import SimResult
-from drillstring_sim.ros import msgs
-from drillstring_sim.timebase import s_to_ns
+from drillstring_sim.ros import codec
+from drillstring_sim.timebase import s_to_ns, s_to_ns_array
 from drillstring_sim.topics import (
     BIT_VELOCITY,
     DEFAULT_NAMESPACE,
@@ -34,9 +39,14 @@ from drillstring_sim.topics import (
     WOB,
 )
 
+if TYPE_CHECKING:
+    from drillstring_sim.ros import msgs
+
 
 def joint_state(t_ns: int, names, position, velocity, effort) -> msgs.JointState:
     """A JointState stamped ``t_ns`` (sim time, ns), frame_id empty."""
+    from drillstring_sim.ros import msgs  # cyclonedds: not needed by write_result_bag
+
     return msgs.JointState(
         header=msgs.Header(stamp=msgs.stamp_from_ns(t_ns), frame_id=""),
         name=list(names),
@@ -54,19 +64,85 @@ def efforts(drive_torque: float, bit_torque: float, n: int) -> list[float]:
     return e
 
 
+def efforts_array(drive_torque, bit_torque, n: int) -> np.ndarray:
+    """:func:`efforts` of every sample at once: a ``(len(drive_torque), n)`` float array."""
+    e = np.zeros((len(drive_torque), n))
+    e[:, 0] = drive_torque
+    e[:, -1] = bit_torque  # n == 1: the bit's torque, as in efforts()
+    return e
+
+
+#: Samples encoded and framed per block: bounds the extra memory of a bag write (a few MB at
+#: 4 joints), however long the run.
+BLOCK_ROWS = 4096
+
+
 def write_result_bag(
     result: SimResult,
     target: str | os.PathLike[str] | IO[bytes],
     *,
     namespace: str = DEFAULT_NAMESPACE,
+    block_rows: int = BLOCK_ROWS,
 ) -> int:
-    """Write ``result`` as a bag; returns the number of messages written."""
+    """Write ``result`` as a bag; returns the number of messages written.
+
+    The samples are encoded ``block_rows`` at a time (:mod:`drillstring_sim.ros.codec`'s bulk
+    encoders) and written as whole blocks (:class:`~drillstring_sim.bag.block_writer.BagBlockWriter`):
+    message for message the bag :func:`write_result_bag_per_message` writes, chunked by size.
+    """
+    if isinstance(block_rows, bool) or not isinstance(block_rows, int) or block_rows < 1:
+        raise ParameterError(f"block_rows {block_rows!r}: must be an integer >= 1")
     drive = result.table_torque if result.drive_torque is None else result.drive_torque
     n = len(result.disk_names)
     topics = {spec: spec.resolve(namespace) for spec in PLANT_OUTPUTS}
+    layout = codec.JointStateLayout(result.disk_names)
+    t = np.asarray(result.t, dtype=float)
+    wob = np.asarray(result.wob, dtype=float)
+    # WOB is a latched setpoint: published when it changes (NaN != NaN: every NaN sample).
+    changed = np.empty(len(wob), dtype=bool)
+    changed[:1] = True
+    np.not_equal(wob[1:], wob[:-1], out=changed[1:])
+    with BagBlockWriter(target) as bag:
+        for spec, name in topics.items():
+            bag.add_topic(name, spec.type_name, spec.qos)
+        for a in range(0, len(t), block_rows):
+            b = min(a + block_rows, len(t))
+            t_ns = s_to_ns_array(t[a:b])
+            vel = np.asarray(result.velocity[a:b], dtype=float)
+            rows = {
+                topics[JOINT_STATES]: layout.encode(
+                    t_ns, result.position[a:b], vel,
+                    efforts_array(drive[a:b], result.bit_torque[a:b], n)),
+                topics[TABLE_VELOCITY]: codec.encode_float64_array(vel[:, 0]),
+                topics[BIT_VELOCITY]: codec.encode_float64_array(vel[:, -1]),
+                topics[TABLE_TORQUE]: codec.encode_float64_array(result.table_torque[a:b]),
+                topics[WOB]: codec.encode_float64_array(wob[a:b]),
+            }
+            bag.write_rows(t_ns, rows, present={topics[WOB]: changed[a:b]})
+        return bag.message_count
+
+
+def write_result_bag_per_message(
+    result: SimResult,
+    target: str | os.PathLike[str] | IO[bytes],
+    *,
+    namespace: str = DEFAULT_NAMESPACE,
+    **writer_options,
+) -> int:
+    """:func:`write_result_bag` message by message: one message object, one cyclonedds
+    :func:`msgs.encode` and one :meth:`BagWriter.write` each, as a live recording writes.
+
+    The reference the block path is tested against (and timed against in
+    ``benchmarks/bench_bag.py``); ``writer_options`` go to :class:`BagWriter`.
+    """
+    drive = result.table_torque if result.drive_torque is None else result.drive_torque
+    n = len(result.disk_names)
+    topics = {spec: spec.resolve(namespace) for spec in PLANT_OUTPUTS}
+    from drillstring_sim.ros import msgs
+
     t_ns = [s_to_ns(t) for t in np.asarray(result.t, dtype=float)]
     f64 = msgs.Float64
-    with BagWriter(target) as bag:
+    with BagWriter(target, **writer_options) as bag:
         for spec, name in topics.items():
             bag.add_topic(name, spec.type_name, spec.qos)
         js, tv, bv = topics[JOINT_STATES], topics[TABLE_VELOCITY], topics[BIT_VELOCITY]
