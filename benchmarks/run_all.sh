@@ -10,6 +10,8 @@ secs=60
 
 echo "== offline: drillstring-sim core vs solve_ivp DOP853 at matched accuracy"
 python benchmarks/bench_offline.py --json "$out/offline.json"
+echo "== offline bags: drillstring-sim -o against the same command without -o (500 s, 3600 s)"
+python benchmarks/bench_bag.py --json | tee "$out/bag.txt"
 echo "== real time: plant 1 kHz / controller 100 Hz vs raw DDS ping-pong (${secs} s)"
 python benchmarks/bench_realtime.py --seconds "$secs" --json > "$out/realtime.json"
 echo "== recorder: joint_states + Float64 topics at 1 kHz (${secs} s)"

@@ -98,10 +98,6 @@ def write_result_bag(
     layout = codec.JointStateLayout(result.disk_names)
     t = np.asarray(result.t, dtype=float)
     wob = np.asarray(result.wob, dtype=float)
-    # WOB is a latched setpoint: published when it changes (NaN != NaN: every NaN sample).
-    changed = np.empty(len(wob), dtype=bool)
-    changed[:1] = True
-    np.not_equal(wob[1:], wob[:-1], out=changed[1:])
     with BagBlockWriter(target) as bag:
         for spec, name in topics.items():
             bag.add_topic(name, spec.type_name, spec.qos)
@@ -118,8 +114,23 @@ def write_result_bag(
                 topics[TABLE_TORQUE]: codec.encode_float64_array(result.table_torque[a:b]),
                 topics[WOB]: codec.encode_float64_array(wob[a:b]),
             }
-            bag.write_rows(t_ns, rows, present={topics[WOB]: changed[a:b]})
+            bag.write_rows(t_ns, rows, present={topics[WOB]: _changed(wob, a, b)})
         return bag.message_count
+
+
+def _changed(wob: np.ndarray, a: int, b: int) -> np.ndarray:
+    """Samples ``a:b`` where WOB differs from the sample before (the first always counts).
+
+    WOB is a latched setpoint: published when it changes (NaN != NaN: every NaN sample).
+    """
+    w = wob[max(a - 1, 0):b]
+    changed = np.empty(b - a, dtype=bool)
+    if a == 0:
+        changed[:1] = True
+        np.not_equal(w[1:], w[:-1], out=changed[1:])
+    else:
+        np.not_equal(w[1:], w[:-1], out=changed)
+    return changed
 
 
 def write_result_bag_per_message(

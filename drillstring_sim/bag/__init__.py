@@ -13,6 +13,7 @@ from importlib import import_module
 from typing import TYPE_CHECKING
 
 _EXPORTS = {
+    "BagBlockWriter": "block_writer",
     "BagWriter": "writer",
     "BagInfo": "reader",
     "BagMessage": "reader",
@@ -30,6 +31,7 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "BagBlockWriter",
     "BagInfo",
     "BagMessage",
     "BagRecoveryWarning",
@@ -47,6 +49,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
+    from drillstring_sim.bag.block_writer import BagBlockWriter
     from drillstring_sim.bag.export import export_csv
     from drillstring_sim.bag.qos_yaml import OfferedQos, dump_offered_qos, parse_offered_qos
     from drillstring_sim.bag.reader import (

@@ -87,7 +87,8 @@ def test_messages_channels_schemas_metadata_equal_the_old_path(case):
     assert len(new["messages"]) == n_old
 
 
-@pytest.mark.parametrize("block_rows", [997, 4096])
+# 5000: fig5's WOB steps (samples 20000 and 35000) fall on the first row of a block
+@pytest.mark.parametrize("block_rows", [997, 4096, 5000])
 def test_file_is_byte_for_byte_the_per_message_file(case, block_rows):
     _, result, _, old_by_size, _ = case
     buf = io.BytesIO()
