@@ -116,6 +116,27 @@ def test_chunk_closes_only_past_chunk_size_not_at_it():
             _per_message(t, payloads, {}, **kw), size
 
 
+@pytest.mark.parametrize("chunk_size", [1, 300, 1 << 20])
+def test_a_topic_registered_between_blocks_goes_where_bagwriter_puts_it(chunk_size):
+    t, payloads = _rows(6, 5)
+    js, speed = payloads["/rig/joint_states"], payloads["/rig/speed"]
+    ref, ours = io.BytesIO(), io.BytesIO()
+    with BagWriter(ref, flush_interval_s=None, chunk_size=chunk_size) as bag:
+        bag.add_topic("/rig/joint_states", JS, SENSOR_DATA)
+        for k in range(3):
+            bag.write("/rig/joint_states", js[k].tobytes(), int(t[k]))
+        bag.add_topic("/rig/speed", F64, DEFAULT)  # schema and channel mid-chunk
+        for k in range(3, 6):
+            bag.write("/rig/joint_states", js[k].tobytes(), int(t[k]))
+            bag.write("/rig/speed", speed[k].tobytes(), int(t[k]))
+    with BagBlockWriter(ours, chunk_size=chunk_size) as bag:
+        bag.add_topic("/rig/joint_states", JS, SENSOR_DATA)
+        bag.write_rows(t[:3], {"/rig/joint_states": js[:3]})
+        bag.add_topic("/rig/speed", F64, DEFAULT)
+        bag.write_rows(t[3:], {"/rig/joint_states": js[3:], "/rig/speed": speed[3:]})
+    assert ours.getvalue() == ref.getvalue()
+
+
 def test_no_messages_is_the_empty_bag_bagwriter_writes():
     t, payloads = _rows(0, 0)
     assert _blocks(t, payloads, {}, []) == _per_message(t, payloads, {})
