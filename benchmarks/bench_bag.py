@@ -4,7 +4,8 @@ For the Lin & Liu Fig. 3 run (``fig3_pd``) at 500 s and 3600 s, each timed as a 
 (what a user waits for: start-up, imports, simulation, metrics, bag), best of ``--repeats``:
 
 * ``no -o``: ``drillstring-sim fig3_pd --duration D -q``;
-* ``-o (ours)``: the same with ``-o run.mcap`` (block writer: bulk CDR encoding, whole chunks);
+* ``-o (ours)``: the same with ``-o run.mcap`` (block writer: bulk CDR encoding, whole chunks),
+  run alternately with ``no -o`` so that both see the same load (other jobs on the machine);
 * ``mcap_ros2``: the same simulation, then the bag written message by message with Foxglove's
   ``mcap_ros2.writer.Writer`` (its own CDR encoder from dicts, one ``write_message`` per
   message: the per-message mcap + mcap_ros2 path, a reference; it writes no QoS metadata);
@@ -119,8 +120,10 @@ def ref_argv(how: str, duration: float, out: str) -> list[str]:
     return [sys.executable, "-c", REFERENCE, how, SCENARIO, f"{duration:g}", out]
 
 
-def run(argv: list[str]) -> tuple[float, int]:
-    """Wall time (s) and peak RSS (bytes) of one child process; fails loudly on an error."""
+def run(argv: list[str]) -> tuple[float, int, float]:
+    """Wall time (s), peak RSS (bytes) and CPU time (user + system, s) of one child process;
+    fails loudly on an error."""
+    os.sync()  # no run waits on the write-back of an earlier run's bag (its own fsync counts)
     t0 = time.perf_counter()
     p = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(p.pid, 0)
@@ -129,11 +132,23 @@ def run(argv: list[str]) -> tuple[float, int]:
     p.returncode = os.waitstatus_to_exitcode(status)
     if p.returncode != 0:
         raise RuntimeError(f"{' '.join(argv[:6])} ... exited {p.returncode}: {err.strip()}")
-    return wall, usage.ru_maxrss * 1024  # Linux: kB
+    return wall, usage.ru_maxrss * 1024, usage.ru_utime + usage.ru_stime  # Linux: kB
 
 
-def best(argv: list[str], repeats: int) -> float:
-    return min(run(argv)[0] for _ in range(repeats))
+def best(argv: list[str], repeats: int) -> tuple[float, float]:
+    """Smallest wall time and smallest CPU time over ``repeats`` runs."""
+    runs = [run(argv) for _ in range(repeats)]
+    return min(r[0] for r in runs), min(r[2] for r in runs)
+
+
+def paired(plain: list[str], with_o: list[str], repeats: int) -> dict:
+    """Both commands run alternately, so both see the same load on a shared machine: best
+    wall and CPU time of each, and the median of the pairwise wall-time ratios."""
+    pairs = [(run(plain), run(with_o)) for _ in range(repeats)]
+    ratios = sorted(b[0] / a[0] for a, b in pairs)
+    return {"no_o": min(a[0] for a, _ in pairs), "no_o_cpu": min(a[2] for a, _ in pairs),
+            "ours": min(b[0] for _, b in pairs), "ours_cpu": min(b[2] for _, b in pairs),
+            "median_pair_ratio": ratios[len(ratios) // 2]}
 
 
 def same_messages(a: Path, b: Path) -> int:
@@ -170,17 +185,19 @@ def main(argv: list[str] | None = None) -> int:
     def log(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
 
-    rows, out = [], {"scenario": SCENARIO, "repeats": args.repeats}
+    rows, out = [], {"scenario": SCENARIO, "repeats": args.repeats,
+                     "load_before": os.getloadavg()}
     with tempfile.TemporaryDirectory(prefix="bench_bag_") as tmp:
         ours_bag, ref_bag = os.path.join(tmp, "ours.mcap"), os.path.join(tmp, "ref.mcap")
         # Peak RSS first, while this process is small: Linux starts a child's ru_maxrss at
         # the RSS of the process it was forked from.
         log(f"[peak RSS] 500 s with -o, {args.rss_duration:g} s without and with -o ...")
-        _, rss_500 = run(sim_argv(500.0, ours_bag))
-        _, rss_long_plain = run(sim_argv(args.rss_duration, None))
-        _, rss_long = run(sim_argv(args.rss_duration, ours_bag))
+        _, rss_500, _ = run(sim_argv(500.0, ours_bag))
+        _, rss_long_plain, _ = run(sim_argv(args.rss_duration, None))
+        _, rss_long, _ = run(sim_argv(args.rss_duration, ours_bag))
         long_bytes = os.path.getsize(ours_bag)
         peaks = {d: writer_peak(d, ours_bag) for d in (500.0, args.rss_duration)}
+        os.unlink(ours_bag)
         run(sim_argv(500.0, ours_bag))
         run(ref_argv("mcap_ros2", 500.0, ref_bag))
         n_same = same_messages(Path(ours_bag), Path(ref_bag))
@@ -189,20 +206,22 @@ def main(argv: list[str] | None = None) -> int:
         for d in durations:
             log(f"[{d:g} s] timing ...")
             r = {"duration_s": d}
-            r["no_o"] = best(sim_argv(d, None), args.repeats)
-            r["ours"] = best(sim_argv(d, ours_bag), args.repeats)
+            r.update(paired(sim_argv(d, None), sim_argv(d, ours_bag), args.repeats))
             r["bag_bytes"] = os.path.getsize(ours_bag)
-            r["mcap_ros2"] = best(ref_argv("mcap_ros2", d, ref_bag), args.ref_repeats)
+            r["mcap_ros2"], _ = best(ref_argv("mcap_ros2", d, ref_bag), args.ref_repeats)
             if not args.no_per_message:
-                r["per_message"] = best(ref_argv("per-message", d, ref_bag), args.ref_repeats)
+                r["per_message"], _ = best(ref_argv("per-message", d, ref_bag),
+                                           args.ref_repeats)
             rows.append(r)
     out["runs"] = rows
     out["rss"] = {"run_500s_o": rss_500, "long_s": args.rss_duration,
                   "long_no_o": rss_long_plain, "long_o": rss_long, "long_bag_bytes": long_bytes,
                   "writer_peak_alloc": {f"{d:g}": v for d, v in peaks.items()}}
 
+    out["load_after"] = os.getloadavg()
     print(f"{SCENARIO}, whole commands, best of {args.repeats} "
-          f"(references: best of {args.ref_repeats})")
+          f"(references: best of {args.ref_repeats}); load average before/after "
+          f"{out['load_before'][0]:.2f}/{out['load_after'][0]:.2f} on {os.cpu_count()} CPUs")
     head = (f"{'run':>7} {'no -o':>8} {'-o (ours)':>10} {'ratio':>6} {'mcap_ros2':>10} "
             f"{'ratio':>6} {'per-message':>12} {'ratio':>6} {'bag':>8}")
     print(head)
@@ -213,7 +232,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['duration_s']:>6g}s {r['no_o']:>7.2f}s {r['ours']:>9.2f}s "
               f"{r['ours'] / r['no_o']:>5.2f}x {r['mcap_ros2']:>9.2f}s "
               f"{r['mcap_ros2'] / r['no_o']:>5.1f}x {pm_s} {r['bag_bytes'] / 1e6:>6.1f}MB")
-    print("ratio = command time / the same command without -o")
+    print("ratio = best command time / best of the same command without -o (run alternately); "
+          "median of the pairwise ratios: " + ", ".join(
+              f"{r['duration_s']:g} s {r['median_pair_ratio']:.2f}x" for r in rows))
+    print("CPU time (user + system, best of the repeats): " + "; ".join(
+        f"{r['duration_s']:g} s: no -o {r['no_o_cpu']:.2f} s, -o {r['ours_cpu']:.2f} s "
+        f"({r['ours_cpu'] / r['no_o_cpu']:.2f}x)" for r in rows))
     mb = 1024 * 1024
     added = round((rss_long - rss_long_plain) / mb)
     print(f"peak RSS: 500 s with -o {rss_500 / mb:.0f} MiB; {args.rss_duration:g} s without -o "

@@ -11,7 +11,9 @@ message indexes, statistics, summary, CRCs).
 
 Chunks are closed by size only: there is no wall-clock flush, so the file is a function of its
 inputs alone (an offline bag is an atomic write; no reader sees it before it is complete).
-Memory is one block of rows plus at most one open chunk, whatever the length of the run.
+Memory is one block of rows, the open chunk and at most ``2 * threads`` chunks waiting for
+compression, whatever the length of the run. ``zstandard`` and ``lz4`` are mcap's own
+dependencies, called as mcap calls them.
 """
 
 from __future__ import annotations

@@ -7,6 +7,10 @@ here do the same classic CDR (XCDR1) with one ``struct`` call per block: same by
 objects (tests/ros/test_codec.py checks both against :func:`drillstring_sim.ros.msgs.encode`
 / :func:`~drillstring_sim.ros.msgs.decode`, the reference). Every other type goes to those.
 
+An offline bag knows all its samples up front: :class:`JointStateLayout` and
+:func:`encode_float64_array` encode whole arrays of them at once with numpy, row ``k`` byte for
+byte the one-message encoding (the layout is computed by the same field writers).
+
 Layout reminders (OMG XCDR1, the ROS 2 wire format): a 4-byte encapsulation header
 (``00 01`` little endian, ``00 00`` big endian, two option bytes), then the body, every
 primitive aligned to its size counted from the body's start; a string is a uint32 length
