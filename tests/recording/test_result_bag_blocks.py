@@ -129,3 +129,33 @@ def test_block_rows_must_be_a_positive_integer(bad):
     result = simulate(preset("fig3_pd").with_overrides(duration=1.0))
     with pytest.raises(ParameterError, match="block_rows"):
         write_result_bag(result, io.BytesIO(), block_rows=bad)
+
+
+def test_independent_readers_read_the_block_bag(case, tmp_path):
+    """rosbags (bare MCAP, QoS from the channel metadata) and our reader on a block-written bag."""
+    from rosbags.highlevel import AnyReader
+
+    from drillstring_sim.bag.reader import open_bag
+
+    _, result, _, _, n_old = case
+    path = tmp_path / "run.mcap"
+    write_result_bag(result, path)
+    n = len(result.t)
+    with AnyReader([path]) as reader:
+        counts = {t: info.msgcount for t, info in reader.topics.items()}
+        [js] = [c for c in reader.connections if c.topic == "/drillstring/joint_states"]
+        [wob] = [c for c in reader.connections if c.topic == "/drillstring/wob"]
+        [qos] = wob.ext.offered_qos_profiles
+        assert (qos.durability.name, qos.depth) == ("TRANSIENT_LOCAL", 1)
+        k = n // 2
+        for i, (_, t_ns, raw) in enumerate(reader.messages(connections=[js])):
+            if i == k:
+                msg = reader.deserialize(raw, js.msgtype)
+                break
+    assert sum(counts.values()) == n_old and counts["/drillstring/joint_states"] == n
+    assert list(msg.name) == list(result.disk_names)
+    assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == t_ns
+    np.testing.assert_array_equal(msg.position, result.position[k])
+    np.testing.assert_array_equal(msg.velocity, result.velocity[k])
+    info = open_bag(path)
+    assert not info.recovered and info.counts == counts
