@@ -38,6 +38,8 @@ from mcap.records import (
     DataEnd,
     Footer,
     Header,
+    Metadata,
+    MetadataIndex,
     Schema,
     Statistics,
     SummaryOffset,
@@ -170,6 +172,7 @@ class ChunkedMcap:
         self._schemas: list[Schema] = []
         self._channels: list[Channel] = []
         self._chunk_indexes: list[ChunkIndex] = []
+        self._metadata_indexes: list[MetadataIndex] = []
         self._counts: dict[int, int] = {}
         self._n_messages = 0
         self._t_min = 0
@@ -201,6 +204,16 @@ class ChunkedMcap:
         self._channels.append(channel)
         self._add_to_chunk(_record(channel))
         return channel.id
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """A Metadata record in the data section now, as ``mcap.Writer.add_metadata`` puts it:
+        after the chunks closed so far (written out first), before the open one."""
+        self._drain(0)
+        offset = self._pos
+        record = _record(Metadata(name=name, metadata=dict(data)))
+        self._write_data(record)
+        self._metadata_indexes.append(MetadataIndex(offset=offset, length=len(record),
+                                                    name=name))
 
     def finish(self) -> None:
         """Close the open chunk, write data end, summary, footer and the closing magic."""
@@ -352,7 +365,7 @@ class ChunkedMcap:
             channel_message_counts=self._counts,
             chunk_count=len(self._chunk_indexes),
             message_count=self._n_messages,
-            metadata_count=0,
+            metadata_count=len(self._metadata_indexes),
             message_start_time=self._t_min,
             message_end_time=self._t_max,
             schema_count=len(self._schemas),
@@ -363,7 +376,7 @@ class ChunkedMcap:
             (Opcode.STATISTICS, [statistics]),
             (Opcode.CHUNK_INDEX, self._chunk_indexes),
             (Opcode.ATTACHMENT_INDEX, []),  # none, but the group is announced (as mcap does)
-            (Opcode.METADATA_INDEX, []),
+            (Opcode.METADATA_INDEX, self._metadata_indexes),
         ]
         for opcode, records in groups:
             start = out.count

@@ -170,15 +170,44 @@ def iter_records(
             yield from handle(record)
 
 
-def open_file(path: str | os.PathLike[str]) -> tuple[IO[bytes], Path]:
-    """Open a bag for reading; :class:`BagError` naming the path and the OS reason."""
+def bag_file(path: str | os.PathLike[str]) -> Path:
+    """The MCAP file of a bag: ``path`` itself, or the one file of a ``ros2 bag record``
+    directory (``metadata.yaml``'s ``relative_file_paths``; a directory without one holding a
+    single ``.mcap`` file is taken too).
+
+    Raises
+    ------
+    BagError
+        A directory that is no rosbag2 MCAP bag, or a split bag of several files.
+    """
     p = Path(path)
+    if not p.is_dir():
+        return p
+    meta = p / "metadata.yaml"
+    if meta.is_file():
+        import yaml
+
+        try:
+            info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+            storage, files = info["storage_identifier"], list(info["relative_file_paths"])
+        except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+            raise BagError(f"bag directory {p}: unreadable metadata.yaml ({exc})") from None
+        if storage != "mcap":
+            raise BagError(f"bag directory {p}: storage {storage!r}, only mcap bags are read")
+    else:
+        files = sorted(f.name for f in p.glob("*.mcap"))
+    if len(files) != 1:
+        what = "no .mcap file" if not files else f"{len(files)} files ({', '.join(files)})"
+        raise BagError(f"bag directory {p}: {what}; pass one .mcap file of it instead")
+    return p / files[0]
+
+
+def open_file(path: str | os.PathLike[str]) -> tuple[IO[bytes], Path]:
+    """Open a bag (a file, or a ``ros2 bag record`` directory: :func:`bag_file`) for reading;
+    :class:`BagError` naming the path and the OS reason."""
+    p = bag_file(path)
     try:
         return open(p, "rb"), p  # the caller closes it
-    except IsADirectoryError:
-        raise BagError(
-            f"cannot open bag {p}: is a directory (pass the .mcap file inside it)"
-        ) from None
     except OSError as exc:
         raise BagError(f"cannot open bag {p}: {exc.strerror or exc}") from None
 

@@ -52,6 +52,11 @@ class BagTarget:
         """The final path, or ``<stream>``, for messages."""
         return str(self.path) if self.path is not None else "<stream>"
 
+    @property
+    def file_name(self) -> str:
+        """The final file's name (``bag.mcap`` for a stream): the rosbag2 record's file list."""
+        return self.path.name if self.path is not None else "bag.mcap"
+
     def commit(self) -> None:
         """Flush; for an owned file fsync and close it; for an atomic one rename it into place.
 

@@ -110,6 +110,16 @@ class TopicTable:
         self._channels[topic] = (channel_id, schema, message_encoding, dict(metadata))
         return channel_id
 
+    def described(self) -> dict[str, tuple[str, dict[str, str]]]:
+        """topic -> (type name, channel metadata), in registration order (for the rosbag2
+        metadata record)."""
+        return {topic: (schema, meta) for topic, (_id, schema, _enc, meta)
+                in self._channels.items()}
+
+    def topic_of(self) -> dict[int, str]:
+        """channel id -> topic."""
+        return {cid: topic for topic, (cid, *_rest) in self._channels.items()}
+
     def channel_id(self, topic: str) -> int:
         """The id of a registered topic.
 

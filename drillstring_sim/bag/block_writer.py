@@ -27,6 +27,7 @@ from typing import IO, TYPE_CHECKING
 import numpy as np
 
 from drillstring_sim.bag._chunks import ChunkedMcap, fill_message_head, message_dtype
+from drillstring_sim.bag import rosbag2_metadata
 from drillstring_sim.bag._target import BagTarget
 from drillstring_sim.bag._topics import TopicTable, topic_entry
 from drillstring_sim.bag.writer import (
@@ -247,7 +248,13 @@ class BagBlockWriter:
         if self._closed:
             return
         try:
-            self._mcap.finish()
+            m = self._mcap
+            topic = self._topics.topic_of()
+            m.add_metadata(rosbag2_metadata.NAME, rosbag2_metadata.record(
+                self._target.file_name, self._topics.described(),
+                {topic[c]: n for c, n in m._counts.items()},
+                m._t_min if m._n_messages else None, m._t_max if m._n_messages else None))
+            m.finish()
             self._target.commit()
         except OSError as exc:
             raise self._fail(exc) from exc

@@ -56,11 +56,13 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("info", help="summarise a bag")
-    p.add_argument("bag", type=Path, metavar="BAG", help="the .mcap file")
+    p.add_argument("bag", type=Path, metavar="BAG",
+                   help="an .mcap file or a ros2 bag record directory")
     p.set_defaults(func=_cmd_info)
 
     p = sub.add_parser("export", help="export topics to CSV")
-    p.add_argument("bag", type=Path, metavar="BAG", help="the .mcap file")
+    p.add_argument("bag", type=Path, metavar="BAG",
+                   help="an .mcap file or a ros2 bag record directory")
     p.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output directory")
     p.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to export (default all)")
     p.set_defaults(func=_cmd_export)
@@ -73,7 +75,8 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_repair)
 
     p = sub.add_parser("metrics", help="metrics summary of a rig run")
-    p.add_argument("bag", type=Path, metavar="BAG", help="the .mcap file")
+    p.add_argument("bag", type=Path, metavar="BAG",
+                   help="an .mcap file or a ros2 bag record directory")
     p.add_argument("--namespace", default="/drillstring", help="the rig's namespace in the bag")
     p.add_argument("--t-from", type=float, default=0.0, metavar="S",
                    help="start of the settling search, s of sim time (e.g. controller on)")
@@ -117,9 +120,11 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
     result = result_from_bag(args.bag, namespace=args.namespace)
     summary = metrics_summary(result, t_from=args.t_from)
     if args.json:
-        print(json.dumps({"bag": str(args.bag), "samples": len(result.t), **summary.as_dict()}))
+        print(json.dumps({"bag": str(args.bag), "samples": len(result.t),
+                          "wob_source": result.meta["wob_source"], **summary.as_dict()}))
     else:
         print(f"{args.bag}: {len(result.t)} samples, t = {result.t[0]:g} .. {result.t[-1]:g} s")
+        print(f"WOB from {result.meta['wob_source']}")
         print(summary.format_table())
     return 0
 

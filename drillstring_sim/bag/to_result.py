@@ -3,7 +3,9 @@
 So metrics and figures apply to a live recording exactly as to an offline run. Reads
 ``<namespace>/joint_states`` (``sensor_msgs/JointState``: position rad, velocity rad/s,
 effort N·m with ``effort[0]`` the table drive torque and ``effort[-1]`` the rock-bit torque)
-and ``<namespace>/wob`` (``std_msgs/Float64``, N).
+and the WOB: ``<namespace>/wob`` (``std_msgs/Float64``, N) where the bag has it, else the
+``wob`` the plant reports on ``/diagnostics`` (a ``ros2 bag record`` of a live rig in which
+nobody stepped WOB), else the paper's 30 kN (:data:`DEFAULT_WOB`), said in ``meta``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ from drillstring_sim.timebase import ns_to_s_array
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT64 = "std_msgs/msg/Float64"
+DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
+#: WOB of a bag with neither WOB messages nor plant diagnostics: the paper's (Table 1), N.
+DEFAULT_WOB = 30e3
 _NS_RE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)*$")
 
 
@@ -32,17 +37,18 @@ def result_from_bag(
     Parameters
     ----------
     path : str or os.PathLike
-        The ``.mcap`` file (a truncated recording is recovered, with a warning).
+        The ``.mcap`` file or a ``ros2 bag record`` directory (a truncated recording is
+        recovered, with a warning).
     namespace : str
         Namespace of the rig's topics, e.g. ``/drillstring`` or ``/rig1``; ``/`` for none.
 
     Returns
     -------
     SimResult
-        ``t`` (s) is the joint_states header stamp; ``wob`` (N) is the last WOB message
-        received at or before each joint_states message, both by log (receive) time, the one
-        clock the recorder stamps every topic with; joint_states samples before the first WOB
-        message take the first WOB value. ``mode`` is derived from the bit speed: exactly 0 ->
+        ``t`` (s) is the joint_states header stamp; ``wob`` (N) is the last WOB value
+        (message, else plant report, else the default: ``meta["wob_source"]``) received at or
+        before each joint_states message, both by log (receive) time, the one clock the
+        recorder stamps every topic with; samples before the first value take the first. ``mode`` is derived from the bit speed: exactly 0 ->
         STICK, else its sign. ``vd`` is None. ``drive_torque`` is ``effort[0]``, the
         torque the drive applies; ``table_torque`` is the last ``table_torque`` command
         received at or before each sample (``effort[0]`` where there is none yet).
@@ -50,8 +56,8 @@ def result_from_bag(
     Raises
     ------
     BagError
-        If the bag cannot be read, has no joint_states or no WOB messages, a topic has the
-        wrong type, or the joint_states messages are inconsistent (names or array lengths).
+        If the bag cannot be read, has no joint_states, a topic has the wrong type, or the
+        joint_states messages are inconsistent (names or array lengths).
     ParameterError
         If ``namespace`` is not a ROS namespace.
     """
@@ -68,7 +74,9 @@ def result_from_bag(
     tq_topic = f"{ns}/table_torque"
     tq_log: list[int] = []
     tq_val: list[float] = []
-    for m in read_bag(path, topics=(js_topic, wob_topic, tq_topic)):
+    diag_log: list[int] = []
+    diag_val: list[float] = []
+    for m in read_bag(path, topics=(js_topic, wob_topic, tq_topic, "/diagnostics")):
         if m.topic == js_topic:
             _check_type(path, m.topic, m.type_name, JOINT_STATE)
             msg = decode(m.type_name, m.data)
@@ -99,14 +107,27 @@ def result_from_bag(
             _check_type(path, m.topic, m.type_name, FLOAT64)
             tq_log.append(m.log_time_ns)
             tq_val.append(float(decode(m.type_name, m.data).data))  # type: ignore[attr-defined]
+        elif m.topic == "/diagnostics":
+            if m.type_name == DIAGNOSTICS:
+                w = _plant_wob(decode(m.type_name, m.data))
+                if w is not None:
+                    diag_log.append(m.log_time_ns)
+                    diag_val.append(w)
         else:
             _check_type(path, m.topic, m.type_name, FLOAT64)
             wob_log.append(m.log_time_ns)
             wob_val.append(float(decode(m.type_name, m.data).data))  # type: ignore[attr-defined]
     if names is None:
         raise BagError(f"{path}: no messages on {js_topic}{_known_topics(path)}")
-    if not wob_val:
-        raise BagError(f"{path}: no messages on {wob_topic}{_known_topics(path)}")
+    if wob_val:
+        wob_source = f"{wob_topic} ({len(wob_val)} messages)"
+    elif diag_val:
+        wob_log, wob_val = diag_log, diag_val
+        wob_source = f"the plant's /diagnostics ({len(diag_val)} reports; no {wob_topic} message)"
+    else:
+        wob_log, wob_val = [0], [DEFAULT_WOB]
+        wob_source = (f"default {DEFAULT_WOB:g} N, the paper's (no {wob_topic} message and no "
+                      "plant /diagnostics in the bag)")
 
     velocity = np.vstack(vel)
     effort = np.vstack(eff)
@@ -139,9 +160,23 @@ def result_from_bag(
             "joint_states_topic": js_topic,
             "wob_topic": wob_topic,
             "wob_messages": len(wob_val),
+            "wob_source": wob_source,
             "table_torque_messages": len(tq_val),
         },
     )
+
+
+def _plant_wob(diag: object) -> float | None:
+    """The ``wob`` value of the plant's status in a DiagnosticArray, N (None if absent)."""
+    for status in getattr(diag, "status", []):
+        if status.name.endswith(": plant"):
+            for kv in status.values:
+                if kv.key == "wob":
+                    try:
+                        return float(kv.value)
+                    except ValueError:
+                        return None
+    return None
 
 
 def _hold(

@@ -21,9 +21,9 @@ Two ways to write a file:
 The file layout follows ``shared/design/ros2_interop.md``: schema ``pkg/msg/Type`` with encoding
 ``ros2msg`` and the full msgdef text, channels with message encoding ``cdr`` and metadata
 ``offered_qos_profiles`` and ``topic_type_hash``, chunked (zstd by default) with message
-indexes, chunk indexes, statistics and summary offsets, chunk and data-section CRCs. No
-``rosbag2`` metadata record is written: it is optional, and Jazzy's reader throws on an
-incomplete one, while the statistics already give it counts and times.
+indexes, chunk indexes, statistics and summary offsets, chunk and data-section CRCs, and at
+close the ``rosbag2`` metadata record a Jazzy ``ros2 bag record`` writes (complete:
+:mod:`drillstring_sim.bag.rosbag2_metadata`), so ``ros2 bag info`` shows the distro.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from typing import IO, TYPE_CHECKING, Literal
 
 from mcap.writer import CompressionType, IndexType, Writer
 
+from drillstring_sim.bag import rosbag2_metadata
 from drillstring_sim.bag._target import BagTarget
 from drillstring_sim.bag._topics import TopicTable, topic_entry
 from drillstring_sim.errors import BagError, ParameterError
@@ -139,6 +140,9 @@ class BagWriter:
         self._target = BagTarget(target, atomic)
         self._stream = self._target.stream
         self._count = 0
+        self._counts: dict[int, int] = {}  # per channel, for the rosbag2 record
+        self._t_min: int | None = None
+        self._t_max: int | None = None
         self._pending = 0
         self._closed = False
         self._last_flush = clock()
@@ -267,6 +271,11 @@ class BagWriter:
         except OSError as exc:
             raise self._fail("write", exc) from exc
         self._count += 1
+        self._counts[channel_id] = self._counts.get(channel_id, 0) + 1
+        if self._t_min is None or log_time < self._t_min:
+            self._t_min = log_time
+        if self._t_max is None or log_time > self._t_max:
+            self._t_max = log_time
         self._pending += 1
         self.maybe_flush()  # raises its own BagError on an I/O error
 
@@ -310,6 +319,10 @@ class BagWriter:
         if self._closed:
             return
         try:
+            topic = self._topics.topic_of()
+            self._mcap.add_metadata(rosbag2_metadata.NAME, rosbag2_metadata.record(
+                self._target.file_name, self._topics.described(),
+                {topic[c]: n for c, n in self._counts.items()}, self._t_min, self._t_max))
             self._mcap.finish()
             self._target.commit()  # the one fsync; the periodic flushes stay fsync-free
         except OSError as exc:

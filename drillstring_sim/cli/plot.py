@@ -23,7 +23,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("bag", type=Path, metavar="BAG.mcap", help="the recording")
+    p.add_argument("bag", type=Path, metavar="BAG",
+                   help="the recording: an .mcap file or a ros2 bag record directory")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="FIG.png",
                    help="figure to write (PNG)")
     p.add_argument("--namespace", default="/drillstring", help="the rig's namespace in the bag")

@@ -277,7 +277,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("bag", type=Path, metavar="BAG.mcap", help="the recording")
+    p.add_argument("bag", type=Path, metavar="BAG",
+                   help="the recording: an .mcap file or a ros2 bag record directory")
     p.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     p.add_argument("--clock", action="store_true", help="publish /clock from the log times")
     p.add_argument("--topics", nargs="+", metavar="TOPIC", help="recorded topics to play")
@@ -312,8 +313,8 @@ def run(args: argparse.Namespace) -> int:
     if args.start < 0 or (args.duration is not None and args.duration < 0) or args.delay < 0:
         raise ParameterError("--start, --duration and --delay must be >= 0 s")
     remaps = parse_remaps(args.remap)
-    if not args.bag.is_file():
-        raise ParameterError(f"bag {str(args.bag)!r}: no such file")
+    if not (args.bag.is_file() or args.bag.is_dir()):
+        raise ParameterError(f"bag {str(args.bag)!r}: no such file or bag directory")
     stop = False
 
     def on_signal(signum: int, frame: object) -> None:

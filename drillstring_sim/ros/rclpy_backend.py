@@ -1,150 +1,51 @@
 """The rclpy backend of :mod:`drillstring_sim.ros.transport` (needs a sourced ROS 2 Jazzy).
 
-Real rclpy nodes, publishers and subscriptions with the real generated message classes
-(``std_msgs.msg.Float64``, ...), found by type name through ``rosidl_runtime_py``. Node code
-still only sees :mod:`drillstring_sim.ros.msgs` objects: :class:`MessageConverter` copies
-field by field in both directions, driven by the msgs classes' annotations.
+Real rclpy nodes, publishers, subscriptions and parameters, with the real generated type
+support (``std_msgs.msg.Float64``, found by type name through ``rosidl_runtime_py``). Samples
+cross rclpy as serialized CDR (``raw=True`` subscriptions, ``publish(bytes)``) coded by the
+project's one codec (:mod:`drillstring_sim.ros.codec`), so node code sees the same
+:mod:`~drillstring_sim.ros.msgs` objects on both backends, the bytes on the wire are the same,
+and a recorder gets what was sent. rclpy applies the ROS arguments itself (remaps, parameter
+overrides, logging switches) and serves the node's parameters; signals stay with the node
+runner (rclpy's handlers are off), whose stop request :meth:`RclpyTransport.interrupt` turns
+into a guard condition the executor wakes on.
 
-rclpy is imported when an :class:`RclpyTransport` is created, not when this module is, so
-the converter can be used and tested without ROS.
+rclpy is imported when an :class:`RclpyTransport` is created, not when this module is.
 """
 
 from __future__ import annotations
 
 import array
 import logging
+import math
 import time
-import typing
-from collections.abc import Callable
 from functools import cache
 from typing import Any
 
-from cyclonedds.idl import IdlStruct, types
-
 from drillstring_sim.errors import ParameterError, TransportError
-from drillstring_sim.ros import msgs
+from drillstring_sim.ros import codec, msgs
 from drillstring_sim.ros import qos as rig_qos
-from drillstring_sim.ros.parameters import OnChange, OnSet, ParameterSpec, Value
+from drillstring_sim.ros.parameters import USE_SIM_TIME, OnChange, OnSet, ParameterSpec, Value
 from drillstring_sim.ros.qos import QosProfile
 from drillstring_sim.ros.ros_args import RosArgs
 from drillstring_sim.ros.transport import (
     Callback,
     Node,
     Publisher,
+    RawSample,
     Subscription,
     Transport,
     resolve_domain_id,
 )
 
 _log = logging.getLogger(__name__)
-
-# field kinds, derived once per msgs class from its cyclonedds annotations
-_PLAIN, _BYTE, _MSG, _MSG_SEQ, _FLOAT_SEQ, _SEQ, _OCTETS = range(7)
+#: Seconds between looks at the graph for new publishers (adaptive subscriptions).
+_REFRESH_S = 0.2
 
 
 @cache
-def _fields(cls: type) -> tuple[tuple[str, int, type | None], ...]:
-    """(name, kind, nested msgs class or plain Python type) for every field of a msgs class."""
-    out = []
-    for name, hint in typing.get_type_hints(cls, include_extras=True).items():
-        if name.startswith("_"):
-            continue
-        args = typing.get_args(hint)
-        meta = args[1] if len(args) > 1 else None
-        if isinstance(hint, type) and issubclass(hint, IdlStruct):
-            out.append((name, _MSG, hint))
-        elif meta == "byte":
-            out.append((name, _BYTE, None))
-        elif isinstance(meta, types.sequence):
-            sub = meta.subtype
-            if isinstance(sub, type) and issubclass(sub, IdlStruct):
-                out.append((name, _MSG_SEQ, sub))
-            elif typing.get_args(sub)[1:] == ("float64",):
-                out.append((name, _FLOAT_SEQ, None))
-            else:
-                out.append((name, _SEQ, None))
-        elif isinstance(meta, types.array):
-            out.append((name, _OCTETS, None))
-        else:  # int, float, bool, str, possibly Annotated with the IDL width
-            out.append((name, _PLAIN, args[0] if args else hint))
-    return tuple(out)
-
-
-class MessageConverter:
-    """Copies :mod:`~drillstring_sim.ros.msgs` messages to and from another family of ROS
-    message classes with the same field names (rclpy's generated classes).
-
-    Parameters
-    ----------
-    get_class : callable
-        ROS type name (``"std_msgs/msg/Float64"``) -> foreign message class, constructible
-        with the fields as keyword arguments.
-    byte_as_bytes : bool
-        Foreign ``byte`` fields are ``bytes`` of length 1 (rclpy) rather than ``int``.
-    float_sequence : callable
-        Builds a foreign ``float64[]`` value from a list (rclpy stores ``array.array('d')``).
-    """
-
-    def __init__(
-        self,
-        get_class: Callable[[str], type],
-        *,
-        byte_as_bytes: bool = True,
-        float_sequence: Callable[[list[float]], Any] = lambda v: array.array("d", v),
-    ) -> None:
-        self._get_class = get_class
-        self._byte_as_bytes = byte_as_bytes
-        self._float_sequence = float_sequence
-
-    def foreign_class(self, type_name: str) -> type:
-        """The foreign class for a ROS type name."""
-        return self._get_class(type_name)
-
-    def to_foreign(self, msg: IdlStruct) -> Any:
-        """A foreign message equal to ``msg``."""
-        cls = type(msg)
-        kwargs: dict[str, Any] = {}
-        for name, kind, _sub in _fields(cls):
-            value = getattr(msg, name)
-            if kind == _MSG:
-                value = self.to_foreign(value)
-            elif kind == _MSG_SEQ:
-                value = [self.to_foreign(v) for v in value]
-            elif kind == _FLOAT_SEQ:
-                value = self._float_sequence([float(v) for v in value])
-            elif kind == _BYTE and self._byte_as_bytes:
-                value = bytes((value,))
-            elif kind in (_SEQ, _OCTETS):
-                value = list(value)
-            kwargs[name] = value
-        return self._get_class(msgs.type_name_of(cls))(**kwargs)
-
-    def from_foreign(self, obj: Any, cls: type[IdlStruct]) -> IdlStruct:
-        """The msgs message of class ``cls`` equal to the foreign message ``obj``."""
-        kwargs: dict[str, Any] = {}
-        for name, kind, sub in _fields(cls):
-            value = getattr(obj, name)
-            if kind == _MSG:
-                value = self.from_foreign(value, sub)
-            elif kind == _MSG_SEQ:
-                value = [self.from_foreign(v, sub) for v in value]
-            elif kind == _FLOAT_SEQ:
-                value = [float(v) for v in value]
-            elif kind == _BYTE:
-                value = value[0] if isinstance(value, (bytes, bytearray)) else int(value)
-            elif kind == _SEQ:
-                value = list(value)
-            elif kind == _OCTETS:
-                if not isinstance(value, (bytes, bytearray)):
-                    value = bytes(ord(v) if isinstance(v, str) else int(v) for v in value)
-                value = bytes(value)
-            else:
-                value = sub(value)  # the declared Python type: numpy scalars become int/float
-            kwargs[name] = value
-        return cls(**kwargs)
-
-
-def _rclpy_message_class(type_name: str) -> type:
+def type_support(type_name: str) -> type:
+    """rclpy's generated class of a ROS type name (its type support)."""
     from rosidl_runtime_py.utilities import get_message
 
     return get_message(type_name)
@@ -152,8 +53,6 @@ def _rclpy_message_class(type_name: str) -> type:
 
 def rclpy_qos(profile: QosProfile) -> Any:
     """The ``rclpy.qos.QoSProfile`` for one of the rig's profiles."""
-    import math
-
     from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -175,28 +74,61 @@ def rclpy_qos(profile: QosProfile) -> Any:
     )
 
 
+def profile_of(q: Any) -> QosProfile:
+    """The rig's :class:`QosProfile` of an rclpy ``QoSProfile`` (a discovered offer)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+    history = "keep_all" if q.history == HistoryPolicy.KEEP_ALL else "keep_last"
+    reliable = q.reliability != ReliabilityPolicy.BEST_EFFORT
+    latched = q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    return QosProfile(history, max(1, int(q.depth)), "reliable" if reliable else "best_effort",
+                      "transient_local" if latched else "volatile")
+
+
+def rclpy_descriptor(spec: ParameterSpec) -> Any:
+    """``rcl_interfaces.msg.ParameterDescriptor`` of a spec (units in the description)."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    d = ParameterDescriptor(name=spec.name, type=spec.type, description=spec.description,
+                            additional_constraints=spec.constraints, read_only=spec.read_only)
+    if spec.range is not None:
+        lo, hi, step = spec.range
+        if isinstance(spec.default, float):
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=float(step))]
+        else:
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi),
+                                            step=int(step))]
+    return d
+
+
+def _plain(value: Any) -> Any:
+    """rclpy parameter values as the rig's plain Python values (lists, not arrays)."""
+    if isinstance(value, (array.array, tuple)):
+        return list(value)
+    return value
+
+
 class RclpyPublisher(Publisher):
-    """An rclpy publisher taking :mod:`~drillstring_sim.ros.msgs` messages."""
+    """An rclpy publisher; messages go out as the codec's CDR."""
 
     def __init__(self, node: RclpyNode, topic: str, type_name: str, qos: QosProfile) -> None:
         self.type_name, self.qos = type_name, qos
         self._node = node
         self._cls = msgs.message_class(type_name)
-        self._converter = node._transport._converter
-        self._pub = node._rcl.create_publisher(
-            self._converter.foreign_class(type_name), topic, rclpy_qos(qos)
-        )
-        self.topic = getattr(self._pub, "topic_name", topic)  # after --ros-args remapping
+        self._pub = node._rcl.create_publisher(type_support(type_name), topic, rclpy_qos(qos))
+        self.topic = self._pub.topic_name  # after --ros-args remapping
         self._closed = False
 
     def _send(self, msg: Any) -> None:
-        try:
-            ros_msg = self._converter.to_foreign(msg)
-        except (AssertionError, TypeError, ValueError) as exc:  # rclpy setters assert
-            raise ParameterError(
-                f"cannot publish {msg!r} on {self.topic!r}: a field does not fit its type ({exc})"
-            ) from exc
-        self._pub.publish(ros_msg)
+        self._pub.publish(codec.encode(msg))
+
+    def publish_raw(self, data: bytes) -> None:
+        """Send already-serialized classic CDR (header included), e.g. bytes from a bag."""
+        msgs.check_classic_cdr(data, f"raw sample for {self.topic!r}")
+        if self._closed:
+            raise TransportError(f"publisher on {self.topic!r} is closed")
+        self._pub.publish(bytes(data))
 
     def matched_count(self) -> int:
         return 0 if self._closed else self._pub.get_subscription_count()
@@ -219,55 +151,78 @@ class RclpyPublisher(Publisher):
 
 
 class RclpySubscription(Subscription):
-    """An rclpy subscription whose callback gets :mod:`~drillstring_sim.ros.msgs` messages.
+    """rclpy subscriptions of one topic (raw: the callback decodes with the codec).
 
-    ``seen`` (shared by the two subscriptions of a setpoint) makes it take each sample once:
-    publisher gid -> newest source time taken.
+    Parameters
+    ----------
+    profiles : list of QosProfile
+        One rclpy subscription each (a setpoint has two).
+    mode : {"all", "newest", "once"}
+        ``all`` hands every sample on; ``newest`` (setpoints) only those newer (by source time)
+        than the newest taken; ``once`` (several readers) each writer's sample once.
+    raw : bool
+        The callback gets a ``RawSample`` (bytes, source time) instead of a message.
     """
 
-    def __init__(
-        self, node: RclpyNode, topic: str, type_name: str, qos: QosProfile, callback: Callback,
-        seen: dict | None = None,
-    ) -> None:
+    def __init__(self, node: RclpyNode, topic: str, type_name: str, profiles: list[QosProfile],
+                 callback: Callback, *, mode: str = "all", raw: bool = False) -> None:
         if not callable(callback):
             raise ParameterError(f"subscription callback for {topic!r} must be callable")
-        self.type_name, self.qos = type_name, qos
+        self.type_name, self.qos = type_name, profiles[0] if profiles else rig_qos.DEFAULT
         self.received_count = 0
         self.invalid_count = 0
         self._node = node
-        self._cls = msgs.message_class(type_name)
         self._callback = callback
-        self._transport = node._transport
-        self._seen = seen
-        self._sub = node._rcl.create_subscription(
-            self._transport._converter.foreign_class(type_name),
-            topic,
-            self._on_message if seen is None else self._on_message_once,
-            rclpy_qos(qos),
-        )
-        self.topic = getattr(self._sub, "topic_name", topic)
+        self._mode, self._raw = mode, raw
+        self._newest = -1
+        self._seen: set[tuple[int, int]] = set()
+        self._subs: list[Any] = []
+        self.requests: list[QosProfile] = []
+        self._given = topic  # rclpy expands and remaps it, once per subscription
+        self.topic = node._rcl.resolve_topic_name(topic)
+        for p in profiles:
+            self._add(p)
         self._closed = False
+        self._logged_malformed = False
 
-    def _on_message_once(self, ros_msg: Any, info: Any) -> None:
-        key = bytes(info.get("publisher_gid", {}).get("data", b"")) if isinstance(
-            info.get("publisher_gid"), dict) else repr(info.get("publisher_gid"))
-        t = int(info.get("source_timestamp", 0))
-        if t <= self._seen.get(key, -1):
-            return
-        self._seen[key] = t
-        self._on_message(ros_msg)
+    def _add(self, profile: QosProfile) -> None:
+        sub = self._node._rcl.create_subscription(
+            type_support(self.type_name), self._given, self._on_sample, rclpy_qos(profile),
+            raw=True)
+        self.topic = sub.topic_name
+        self._subs.append(sub)
+        self.requests.append(profile)
 
-    def _on_message(self, ros_msg: Any) -> None:
+    def _on_sample(self, data: bytes, info: Any) -> None:
         if self._closed:
             return
+        source_ns = int(info.get("source_timestamp", 0))
+        if self._mode == "newest":
+            if source_ns <= self._newest:
+                return
+            self._newest = source_ns
+        elif self._mode == "once":
+            # the writer's source time and sequence number: the same sample from two readers
+            key = (source_ns, int(info.get("publication_sequence_number", 0)))
+            if key in self._seen:
+                return
+            self._seen.add(key)
+            if len(self._seen) > 65536:  # a bounded memory of what both readers delivered
+                self._seen.clear()
         try:
-            msg = self._transport._converter.from_foreign(ros_msg, self._cls)
-        except (AttributeError, IndexError, TypeError, ValueError) as exc:
+            if self._raw:
+                msgs.check_classic_cdr(data, f"sample on {self.topic!r}")
+                msg = RawSample(bytes(data), source_ns)
+            else:
+                msg = codec.decode(self.type_name, data)
+        except ParameterError as exc:
             self.invalid_count += 1
-            _log.warning("dropping unconvertible %s on %s: %s", self.type_name, self.topic, exc)
+            if not self._logged_malformed:
+                self._logged_malformed = True
+                _log.warning("dropping malformed sample on %s: %s", self.topic, exc)
             return
         self.received_count += 1
-        self._transport._callbacks_run += 1
+        self._node._transport._callbacks_run += 1
         self._callback(msg)
 
     def close(self) -> None:
@@ -275,14 +230,37 @@ class RclpySubscription(Subscription):
             return
         self._closed = True
         self._node._subscriptions.remove(self)
-        self._node._rcl.destroy_subscription(self._sub)
+        for sub in self._subs:
+            self._node._rcl.destroy_subscription(sub)
 
 
-def _plain(value: Any) -> Any:
-    """rclpy parameter values as the rig's plain Python values (lists, not arrays)."""
-    if isinstance(value, (array.array, tuple)):
-        return list(value)
-    return value
+class RclpyAdaptiveSubscription(RclpySubscription):
+    """A recorder's subscription on rclpy: readers follow the publishers the graph shows, as
+    rosbag2's recorder does (see the DDS backend's ``DdsAdaptiveSubscription``)."""
+
+    def __init__(self, node: RclpyNode, topic: str, type_name: str, callback: Callback,
+                 *, raw: bool = True) -> None:
+        super().__init__(node, topic, type_name, [], callback, mode="once", raw=raw)
+        self.offers: list[QosProfile] = []
+        self._timer = node._rcl.create_timer(_REFRESH_S, self.refresh)
+        self.refresh()
+
+    def refresh(self) -> None:
+        from drillstring_sim.ros.qos import accepts, adapt_to_offers
+
+        offers = [profile_of(i.qos_profile)
+                  for i in self._node._rcl.get_publishers_info_by_topic(self.topic)]
+        missing = [o for o in offers if not any(accepts(r, o) for r in self.requests)]
+        if not missing:
+            return
+        base = adapt_to_offers(missing if self.requests else offers)
+        self._add(QosProfile("keep_all", max(base.depth, 1), base.reliability, base.durability))
+        self.offers = offers
+
+    def close(self) -> None:
+        if not self._closed:
+            self._node._rcl.destroy_timer(self._timer)
+        super().close()
 
 
 class RclpyNode(Node):
@@ -294,15 +272,22 @@ class RclpyNode(Node):
         super().__init__(transport, name, namespace)
         from rclpy.node import Node as RclNode
 
-        self._rcl = RclNode(self.name, namespace=self.namespace, context=transport._context)
+        # rclpy applies the context's --ros-args (remaps) itself, to the names as given
+        self._rcl = RclNode(name, namespace=namespace, context=transport._context)
+        if (self._rcl.get_name(), self._rcl.get_namespace()) != (self.name, self.namespace):
+            raise TransportError(
+                f"rclpy named the node {self._rcl.get_namespace()}/{self._rcl.get_name()}, "
+                f"the rig's reading of the ROS arguments {self.fully_qualified_name}")
+        self._wake = self._rcl.create_guard_condition(lambda: None)
         transport._executor.add_node(self._rcl)
         self._publishers: list[RclpyPublisher] = []
         self._subscriptions: list[RclpySubscription] = []
+        self._logger: logging.Logger | None = None
         self._closed = False
 
     @property
     def rclpy_node(self) -> Any:
-        """The underlying ``rclpy.node.Node`` (for logging, parameters, timers)."""
+        """The underlying ``rclpy.node.Node`` (for timers and whatever else rclpy offers)."""
         return self._rcl
 
     def _check_open(self) -> None:
@@ -311,30 +296,40 @@ class RclpyNode(Node):
 
     def create_publisher(self, topic: str, msg_type_name: str, qos: QosProfile) -> RclpyPublisher:
         self._check_open()
-        pub = RclpyPublisher(self, self.resolve_topic_name(topic), msg_type_name, qos)
+        pub = RclpyPublisher(self, topic, msg_type_name, qos)
         self._publishers.append(pub)
         return pub
 
-    def create_subscription(
-        self, topic: str, msg_type_name: str, qos: QosProfile, callback: Callback
-    ) -> RclpySubscription:
-        self._check_open()
-        sub = RclpySubscription(self, self.resolve_topic_name(topic), msg_type_name, qos, callback)
+    def _keep(self, sub: RclpySubscription) -> RclpySubscription:
         self._subscriptions.append(sub)
         return sub
+
+    def create_subscription(self, topic: str, msg_type_name: str, qos: QosProfile,
+                            callback: Callback) -> RclpySubscription:
+        self._check_open()
+        return self._keep(RclpySubscription(self, topic, msg_type_name, [qos], callback))
 
     def create_setpoint_subscription(self, topic: str, msg_type_name: str,
                                      callback: Callback) -> RclpySubscription:
         self._check_open()
-        seen: dict = {}
         q = rig_qos.LATCHED
-        name = self.resolve_topic_name(topic)
         volatile = QosProfile(q.history, q.depth, "reliable", "volatile")
-        self._subscriptions.append(
-            RclpySubscription(self, name, msg_type_name, volatile, callback, seen))
-        sub = RclpySubscription(self, name, msg_type_name, q, callback, seen)
-        self._subscriptions.append(sub)
-        return sub
+        return self._keep(RclpySubscription(self, topic, msg_type_name, [q, volatile], callback,
+                                            mode="newest"))
+
+    def create_raw_subscription(self, topic: str, msg_type_name: str, qos: QosProfile,
+                                callback: Callback) -> RclpySubscription:
+        """As the DDS backend's: the callback gets a ``RawSample``."""
+        self._check_open()
+        return self._keep(RclpySubscription(self, topic, msg_type_name, [qos], callback,
+                                            raw=True))
+
+    def create_adaptive_subscription(self, topic: str, msg_type_name: str, callback: Callback,
+                                     *, raw: bool = True) -> RclpySubscription:
+        """As the DDS backend's: readers adapted to the publishers the graph shows."""
+        self._check_open()
+        return self._keep(RclpyAdaptiveSubscription(self, topic, msg_type_name, callback,
+                                                    raw=raw))
 
     def declare_parameters(self, specs: list[ParameterSpec], *, on_set: OnSet | None = None,
                            on_change: OnChange | None = None) -> dict[str, Value]:
@@ -342,29 +337,35 @@ class RclpyNode(Node):
         same ones: :func:`~drillstring_sim.ros.parameter_services.split_overrides` checks
         them first, so both backends refuse the same start-up values)."""
         from rcl_interfaces.msg import SetParametersResult
+        from rclpy.exceptions import ParameterException
 
-        from drillstring_sim.ros.parameter_services import descriptor, split_overrides
+        from drillstring_sim.errors import ConfigError
+        from drillstring_sim.ros.parameter_services import split_overrides
 
         self._check_open()
         fqn = self.fully_qualified_name
-        _values, ignored = split_overrides(self._transport.ros_args, fqn, list(specs))
+        _values, ignored = split_overrides(self._transport.ros_args, fqn, [*specs, USE_SIM_TIME])
         rcl = self._rcl
-        for spec in specs:
-            d = self._transport._converter.to_foreign(descriptor(spec))
-            rcl.declare_parameter(spec.name, spec.default, d)
-        names = [s.name for s in specs]
+        try:
+            for spec in specs:
+                rcl.declare_parameter(spec.name, spec.default, rclpy_descriptor(spec))
+        except ParameterException as e:
+            raise ConfigError(f"node {fqn}: {e}") from None
+        names = [s.name for s in specs] + ["use_sim_time"]
 
         def check(params: list) -> Any:
             if on_set is None:
                 return SetParametersResult(successful=True)
-            new = {n: rcl.get_parameter(n).value for n in names}
-            new.update((p.name, p.value) for p in params if p.name in new)
-            reason = on_set({n: _plain(v) for n, v in new.items()})
+            new = {n: _plain(rcl.get_parameter(n).value) for n in names}
+            new.update((p.name, _plain(p.value)) for p in params if p.name in new)
+            reason = on_set(new)
             return SetParametersResult(successful=reason is None, reason=reason or "")
 
         def applied(params: list) -> None:
             if on_change is not None:
-                on_change({p.name: p.value for p in params if p.name in names})
+                changed = {p.name: _plain(p.value) for p in params if p.name in names}
+                if changed:
+                    on_change(changed)
 
         rcl.add_on_set_parameters_callback(check)
         rcl.add_post_set_parameters_callback(applied)
@@ -374,14 +375,19 @@ class RclpyNode(Node):
         return {n: _plain(rcl.get_parameter(n).value) for n in names}
 
     def get_logger(self) -> logging.Logger:
-        from drillstring_sim.ros.rosout import RclpyLogHandler, logger_name
+        """The node's Python logger, handing every record to rclpy's logger of the node (which
+        prints it and publishes ``/rosout`` as the ROS arguments say)."""
+        if self._logger is None:
+            from drillstring_sim.ros.rosout import RclpyLogHandler, logger_name
 
-        log = logging.getLogger(logger_name(self.namespace, self.name))
-        log.propagate = False
-        log.setLevel(logging.DEBUG)  # rclpy's logger applies --log-level itself
-        if not any(isinstance(h, RclpyLogHandler) for h in log.handlers):
+            log = logging.getLogger(logger_name(self.namespace, self.name))
+            log.propagate = False
+            for h in list(log.handlers):
+                log.removeHandler(h)
+            log.setLevel(logging.DEBUG)  # rclpy's logger applies --log-level itself
             log.addHandler(RclpyLogHandler(self._rcl.get_logger()))
-        return log
+            self._logger = log
+        return self._logger
 
     def close(self) -> None:
         if self._closed:
@@ -419,16 +425,20 @@ class RclpyTransport(Transport):
             import rclpy
             from rclpy.context import Context
             from rclpy.executors import SingleThreadedExecutor
+            from rclpy.signals import SignalHandlerOptions
         except ImportError as exc:
             raise TransportError(
                 f"rclpy backend: rclpy is not importable ({exc}); source a ROS 2 Jazzy install"
             ) from exc
         self._context = Context()
-        # rclpy applies the ROS arguments natively (remaps, overrides, logging switches)
-        rclpy.init(args=["drillstring", *self.ros_args.ros], context=self._context,
-                   domain_id=self.domain_id)
+        # rclpy applies the ROS arguments natively (remaps, overrides, logging switches); the
+        # node runner handles SIGINT/SIGTERM (a stop request interrupts the spin)
+        try:
+            rclpy.init(args=["drillstring", *self.ros_args.ros], context=self._context,
+                       domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        except Exception as exc:  # rclpy's RCLError for what rcl refuses
+            raise TransportError(f"rclpy could not start: {exc}") from exc
         self._executor = SingleThreadedExecutor(context=self._context)
-        self._converter = MessageConverter(cache(_rclpy_message_class))
         self._nodes: list[RclpyNode] = []
         self._callbacks_run = 0
         self._interrupted = False
@@ -454,17 +464,8 @@ class RclpyTransport(Transport):
         try:
             self._executor.spin_once(timeout_sec=timeout_s)
         except ExternalShutdownException as exc:
-            raise TransportError("the rclpy context was shut down (SIGINT?)") from exc
+            raise TransportError("the rclpy context was shut down") from exc
         return self._callbacks_run - before
-
-    def _drain(self) -> int:
-        count = 0
-        while not self._interrupted:
-            ran = self._spin_step(0.0)
-            if not ran:
-                break
-            count += ran
-        return count
 
     def _take_interrupt(self) -> bool:
         if self._interrupted:
@@ -473,18 +474,23 @@ class RclpyTransport(Transport):
         return False
 
     def spin_once(self, timeout_s: float = 0.0) -> int:
+        """One executor step: wait up to ``timeout_s`` and run what it yields.
+
+        Unlike the DDS backend this does not drain: every rclpy ``spin_once`` builds a wait
+        set in Python (about 170 µs on the 2-core test machine even when nothing is ready),
+        so an extra step just to find nothing doubles the cost of a message. The rig's loops
+        spin until they have what they wait for, so one step per call suffices.
+        """
         self._check_open()
-        count = self._drain()
-        if count or timeout_s <= 0 or self._take_interrupt():
-            return count
-        count = self._spin_step(timeout_s)
         if self._take_interrupt():
-            return count
-        return count + self._drain()
+            return 0
+        count = self._spin_step(max(0.0, timeout_s))
+        self._take_interrupt()
+        return count
 
     def spin_until(self, deadline: float) -> int:
         self._check_open()
-        count = self._drain()
+        count = 0
         while not self._take_interrupt():
             remaining = deadline - time.monotonic()
             if remaining <= 0:
@@ -493,9 +499,11 @@ class RclpyTransport(Transport):
         return count
 
     def interrupt(self) -> None:
+        """Make the current or next spin return: the flag, and a guard condition the
+        executor's wait wakes on (its own wake() only re-waits)."""
         self._interrupted = True
-        if not self._closed:
-            self._executor.wake()
+        if not self._closed and self._nodes:
+            self._nodes[0]._wake.trigger()
 
     def _check_open(self) -> None:
         if self._closed:

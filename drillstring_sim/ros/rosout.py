@@ -94,11 +94,20 @@ class RclpyLogHandler(logging.Handler):
         self._logger = rclpy_logger
 
     def emit(self, record: logging.LogRecord) -> None:
-        from rclpy.logging import LoggingSeverity
-
-        level = LoggingSeverity(severity(record.levelno)[1])
+        # rclpy pins a severity to each call site (a second severity from the same line is
+        # an error): one line per severity
+        text, log, level = record.getMessage(), self._logger, severity(record.levelno)[1]
         try:
-            self._logger.log(record.getMessage(), level)
+            if level >= 50:
+                log.fatal(text)
+            elif level >= 40:
+                log.error(text)
+            elif level >= 30:
+                log.warning(text)
+            elif level >= 20:
+                log.info(text)
+            else:
+                log.debug(text)
         except Exception:
             self.handleError(record)
 

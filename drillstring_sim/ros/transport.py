@@ -33,6 +33,7 @@ import os
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, Literal
 
 from drillstring_sim.errors import ParameterError, TransportError, UnknownNameError
@@ -76,6 +77,24 @@ def resolve_domain_id(domain_id: int | None = None) -> int:
             f"{source} {domain_id}: must be in 0..{DOMAIN_ID_MAX} (the RTPS port mapping limit)"
         )
     return domain_id
+
+
+@dataclass(frozen=True)
+class RawSample:
+    """What a raw subscription's callback gets (``create_raw_subscription``,
+    ``create_adaptive_subscription``), on every backend.
+
+    Attributes
+    ----------
+    data : bytes
+        The sample as it arrived: classic CDR with its 4-byte header (possibly zero-padded
+        to a multiple of 4 bytes by the writer).
+    source_timestamp_ns : int
+        The writer's timestamp, ns since the Unix epoch.
+    """
+
+    data: bytes
+    source_timestamp_ns: int
 
 
 class Publisher(ABC):

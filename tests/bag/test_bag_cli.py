@@ -36,7 +36,7 @@ def test_info(sample_bag, capsys):
         (lambda d: d / "missing.mcap", "cannot open bag"),
         (lambda d: _write(d / "junk.mcap", b"not an mcap"), "is not an MCAP file"),
         (lambda d: _foreign(d / "foxglove.mcap"), "MCAP profile ''"),
-        (lambda d: d, "is a directory"),
+        (lambda d: d, "no .mcap file"),  # a directory that is no ros2 bag record
     ],
     ids=["missing", "not-mcap", "wrong-profile", "directory"],
 )

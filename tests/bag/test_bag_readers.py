@@ -119,8 +119,31 @@ def test_not_mcap_and_missing(tmp_path):
         read_bag(junk)  # eager: fails at the call, not at next()
     with pytest.raises(BagError, match="No such file"):
         read_bag(tmp_path / "missing.mcap")
-    with pytest.raises(BagError, match="is a directory"):
-        open_bag(tmp_path)
+    with pytest.raises(BagError, match="not an MCAP file"):
+        open_bag(tmp_path)  # a directory is the bag of its one .mcap file: junk here
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(BagError, match="no .mcap file"):
+        open_bag(tmp_path / "empty")
+
+
+def test_a_ros2_bag_record_directory_is_read_through_its_metadata(tmp_path, sample_bag):
+    import shutil
+
+    src, _ = sample_bag
+    d = tmp_path / "rec"
+    d.mkdir()
+    shutil.copy(src, d / "rec_0.mcap")
+    (d / "other.mcap").write_bytes(b"")  # not listed: ignored
+    (d / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"
+        "  relative_file_paths:\n    - rec_0.mcap\n")
+    assert open_bag(d).counts == open_bag(src).counts
+    assert [m.data for m in read_bag(d)] == [m.data for m in read_bag(src)]
+    (d / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: sqlite3\n"
+        "  relative_file_paths:\n    - rec_0.db3\n")
+    with pytest.raises(BagError, match="sqlite3"):
+        open_bag(d)
 
 
 def test_wrong_profile(tmp_path):

@@ -99,11 +99,30 @@ def test_bad_namespace(sample_bag, ns):
         result_from_bag(path, namespace=ns)
 
 
-def test_missing_wob_and_wrong_type(tmp_path, cdr):
+def test_wob_without_wob_messages_from_diagnostics_or_the_default(tmp_path, cdr):
+    from drillstring_sim.ros import msgs, qos
+
     path = tmp_path / "nowob.mcap"
     _bag(path, cdr, [1, 2], [1.0, 1.0], wob=[])
-    with pytest.raises(BagError, match="no messages on /drillstring/wob"):
-        result_from_bag(path)
+    r = result_from_bag(path)  # neither WOB nor diagnostics: the paper's 30 kN, said so
+    assert list(r.wob) == [30e3, 30e3] and "default 30000 N" in r.meta["wob_source"]
+    # the plant's /diagnostics report (a live recording nobody stepped WOB in)
+    diag = tmp_path / "diag.mcap"
+    with BagWriter(diag) as bag:
+        bag.add_topic("/drillstring/joint_states", "sensor_msgs/msg/JointState", qos.DEFAULT)
+        bag.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", qos.DEFAULT)
+        for k, wob in ((0, "21000.0"), (2, "22000.0")):
+            status = msgs.DiagnosticStatus(name="drillstring_plant: plant", values=[
+                msgs.KeyValue(key="mode", value="slip"), msgs.KeyValue(key="wob", value=wob)])
+            bag.write("/diagnostics", msgs.encode(msgs.DiagnosticArray(status=[status])),
+                      k * 1_000_000)
+        for k in range(4):
+            bag.write("/drillstring/joint_states", msgs.encode(msgs.JointState(
+                header=msgs.Header(stamp=msgs.stamp_from_ns(k * 1_000_000)), name=["t", "b"],
+                position=[0.0, 0.0], velocity=[1.0, 1.0], effort=[0.0, 0.0])), k * 1_000_000)
+    r = result_from_bag(diag)
+    assert list(r.wob) == [21000.0, 21000.0, 22000.0, 22000.0]
+    assert "/diagnostics" in r.meta["wob_source"]
     bad = tmp_path / "badtype.mcap"
     with BagWriter(bad) as bag:
         bag.add_topic("/drillstring/joint_states", F64, SENSOR_DATA)

@@ -1,4 +1,5 @@
-"""The same nodes on the rclpy backend (needs a sourced ROS 2 Jazzy; skipped elsewhere)."""
+"""The same nodes on the rclpy backend (rclpy in this process: a sourced Jazzy, or
+tests/jazzy/test_rclpy_suite.py)."""
 
 from __future__ import annotations
 
@@ -9,11 +10,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-pytestmark = [pytest.mark.rclpy, pytest.mark.timeout(120)]
+from drillstring_sim.ros.transport import rclpy_available
 
-rclpy = pytest.importorskip(
-    "rclpy", reason="rclpy is not importable: source a ROS 2 Jazzy install to run these"
-)
+pytestmark = [
+    pytest.mark.rclpy, pytest.mark.timeout(120),
+    pytest.mark.skipif(not rclpy_available(), reason="rclpy not importable in this process; "
+                       "tests/jazzy/test_rclpy_suite.py runs these under /opt/jazzy"),
+]
 
 
 def test_lockstep_rig_on_rclpy_equals_offline_sampled(h, tmp_path):

@@ -110,11 +110,15 @@ def test_wob_is_written_when_it_changes(case):
 
 
 def test_a_file_target_is_written_atomically(case, tmp_path):
-    _, result, _, old_by_size, _ = case
+    _, result, _, _, _ = case
     path = tmp_path / "run.mcap"
     write_result_bag(result, path)
-    assert path.read_bytes() == old_by_size
-    assert [p.name for p in tmp_path.iterdir()] == ["run.mcap"]
+    # the reference to the same file name (the rosbag2 record names the bag's file)
+    (tmp_path / "ref").mkdir()
+    ref = tmp_path / "ref" / "run.mcap"
+    write_result_bag_per_message(result, ref, flush_interval_s=None)
+    assert path.read_bytes() == ref.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ref", "run.mcap"]
 
 
 @pytest.mark.parametrize("n", [1, 2, 4])

@@ -1,10 +1,11 @@
-"""The rclpy backend.
+"""The rclpy backend, in a process that imports rclpy (a sourced Jazzy).
 
-The field-by-field converter it uses is generic, so it is checked here against ``rosbags``'
-generated classes (real ROS message dataclasses with the same field names), down to the CDR
-bytes. Everything that needs rclpy itself skips without a sourced ROS 2 Jazzy install; those
-tests also check the DDS backend from a real ROS 2 node's point of view (graph, type hashes,
-data both ways).
+These run where rclpy is importable: with Jazzy sourced, or through
+tests/jazzy/test_rclpy_suite.py, which runs this module (and the other rclpy-marked ones)
+under /opt/jazzy as a subprocess. Samples cross rclpy as the project codec's CDR, so the
+checks are: every rig message round-trips through real rclpy publishers and subscriptions,
+QoS maps, interrupt and callback errors, setpoints from latched and volatile rclpy
+publishers, real declared parameters, and the DDS backend seen from a real rclpy node.
 """
 
 from __future__ import annotations
@@ -17,17 +18,14 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
-from rosbags.typesys import Stores, get_typestore
 
 from drillstring_sim.errors import ParameterError
 from drillstring_sim.ros import msgs, qos
-from drillstring_sim.ros.rclpy_backend import MessageConverter
 
 ROOT = Path(__file__).resolve().parents[2]
-TS = get_typestore(Stores.ROS2_JAZZY)
-RCLPY_SKIP_REASON = "rclpy not importable: no sourced ROS 2 Jazzy install"
+RCLPY_SKIP_REASON = ("rclpy not importable in this process; tests/jazzy/test_rclpy_suite.py "
+                     "runs these under /opt/jazzy")
 DOMAIN = 201 + os.getpid() % 30  # away from the DDS tests' 1..200
 
 SAMPLES = [
@@ -60,39 +58,6 @@ SAMPLES = [
         ],
     ),
 ]  # (rmw_dds_common types are rmw's business on the rclpy side: not converted there)
-
-
-@pytest.fixture
-def rosbags_converter():
-    return MessageConverter(
-        lambda name: TS.types[name],
-        byte_as_bytes=False,  # rosbags keeps ROS 'byte' as int; rclpy uses bytes of length 1
-        float_sequence=lambda v: np.asarray(v, dtype=np.float64),
-    )
-
-
-@pytest.mark.parametrize("msg", SAMPLES, ids=lambda m: type(m).__name__)
-def test_converter_round_trips_through_real_ros_classes(rosbags_converter, msg):
-    type_name = msgs.type_name_of(msg)
-    foreign = rosbags_converter.to_foreign(msg)
-    assert type(foreign) is TS.types[type_name]
-    # same content, proven by the independent encoder producing our bytes
-    assert bytes(TS.serialize_cdr(foreign, type_name)) == msgs.encode(msg)
-    assert rosbags_converter.from_foreign(foreign, type(msg)) == msg
-
-
-def test_converter_byte_fields_as_rclpy_holds_them():
-    conv = MessageConverter(lambda name: TS.types[name], float_sequence=list)
-    status = msgs.DiagnosticStatus(level=msgs.DiagnosticStatus.STALE, name="x")
-    foreign = conv.to_foreign(status)
-    assert foreign.level == b"\x03"
-    assert conv.from_foreign(foreign, msgs.DiagnosticStatus) == status
-
-
-def test_converter_normalizes_numpy_scalars_from_foreign(rosbags_converter):
-    foreign = TS.types["builtin_interfaces/msg/Time"](sec=np.int32(4), nanosec=np.uint32(9))
-    back = rosbags_converter.from_foreign(foreign, msgs.Time)
-    assert back == msgs.Time(sec=4, nanosec=9) and type(back.sec) is int
 
 
 # --- with rclpy -----------------------------------------------------------------------------
@@ -133,6 +98,56 @@ def test_rclpy_round_trip_with_rig_messages(rclpy_transport):
         assert pub.wait_for_acks(5.0)
     with pytest.raises(ParameterError, match="sends std_msgs/msg/Float64"):
         node.create_publisher("f", "std_msgs/msg/Float64", qos.DEFAULT).publish(SAMPLES[1])
+
+
+@pytest.mark.rclpy
+def test_rclpy_setpoint_takes_latched_and_volatile_publishers(rclpy_transport):
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import Float64
+
+    source = rclpy_transport.create_node("sources").rclpy_node
+    latched = source.create_publisher(
+        Float64, "/sp", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    latched.publish(Float64(data=1.0))  # before the subscriber exists
+    got: list[float] = []
+    node = rclpy_transport.create_node("taker")
+    node.create_setpoint_subscription("/sp", "std_msgs/msg/Float64", lambda m: got.append(m.data))
+    deadline = time.monotonic() + 10
+    while not got and time.monotonic() < deadline:
+        spin_for(rclpy_transport, 0.05)
+    assert got == [1.0]  # the latched value, once (two readers match the latched writer)
+    volatile = source.create_publisher(Float64, "/sp", QoSProfile(depth=10))
+    deadline = time.monotonic() + 10
+    while volatile.get_subscription_count() < 1 and time.monotonic() < deadline:
+        spin_for(rclpy_transport, 0.05)
+    volatile.publish(Float64(data=2.0))
+    deadline = time.monotonic() + 10
+    while got[-1] != 2.0 and time.monotonic() < deadline:
+        spin_for(rclpy_transport, 0.05)
+    assert got == [1.0, 2.0]
+
+
+@pytest.mark.rclpy
+def test_rclpy_parameters_are_declared_with_descriptors(rclpy_transport):
+    from drillstring_sim.ros.parameters import ParameterSpec
+
+    node = rclpy_transport.create_node("params")
+    changed = []
+    values = node.declare_parameters(
+        [ParameterSpec("gain", 2.0, "a gain (N·m/rad)", range=(0.0, 10.0, 0.0)),
+         ParameterSpec("chain", [1.0, 2.0], "inertias (kg·m²)", read_only=True)],
+        on_set=lambda v: "no 7" if v["gain"] == 7.0 else None, on_change=changed.append)
+    assert values == {"gain": 2.0, "chain": [1.0, 2.0], "use_sim_time": False}
+    rcl = node.rclpy_node
+    (d,) = rcl.describe_parameters(["gain"])
+    assert d.description == "a gain (N·m/rad)" and d.floating_point_range[0].to_value == 10.0
+    from rclpy.parameter import Parameter
+
+    results = rcl.set_parameters([Parameter("gain", value=3.0), Parameter("gain", value=7.0),
+                                  Parameter("gain", value=11.0), Parameter("chain", value=[1.0])])
+    assert [r.successful for r in results] == [True, False, False, False]
+    assert results[1].reason == "no 7" and "read-only" in results[3].reason
+    assert changed == [{"gain": 3.0}]
 
 
 @pytest.mark.rclpy

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
 from typing import Any
 
 from cyclonedds.core import DDSException, ReadCondition
@@ -21,28 +20,11 @@ from drillstring_sim.ros.dds._discovery import gid_of
 from drillstring_sim.ros.dds._qos import endpoint_qos
 from drillstring_sim.ros.dds._raw import take_raw, write_raw
 from drillstring_sim.ros.qos import QosProfile
-from drillstring_sim.ros.transport import Callback, Publisher, Subscription
+from drillstring_sim.ros.transport import Callback, Publisher, RawSample, Subscription
 
 _log = logging.getLogger(__name__)
 #: Samples taken per reader per dispatch; the spin loop comes back for more.
 _TAKE_BATCH = 256
-
-
-@dataclass(frozen=True)
-class RawSample:
-    """What a raw subscription's callback gets (see :meth:`DdsNode.create_raw_subscription`).
-
-    Attributes
-    ----------
-    data : bytes
-        The sample as it arrived: classic CDR with its 4-byte header (possibly zero-padded
-        to a multiple of 4 bytes by the writer).
-    source_timestamp_ns : int
-        The writer's timestamp, ns since the Unix epoch.
-    """
-
-    data: bytes
-    source_timestamp_ns: int
 
 
 def delete_entity(entity: Any) -> None:
