@@ -49,7 +49,11 @@ for p in (ROOT, ROOT / "benchmarks"):
         sys.path.insert(0, str(p))
 
 import dds_pingpong
+import rclpy_pingpong
 from dds_pingpong import run_pingpong
+
+sys.path.insert(0, str(ROOT / "tests"))
+import jazzy_env
 
 PAPER = ROOT / "config" / "paper.yaml"
 
@@ -121,12 +125,15 @@ def run_paced_pingpong(period_s: float, samples: int, domain_id: int) -> dict:
 
 def run_rig(seconds: float, domain_id: int, rt_priority: int = 0,
             plant_flags: tuple[str, ...] = (), controller_flags: tuple[str, ...] = (),
-            controller_cpus: set[int] | None = None) -> dict:
+            controller_cpus: set[int] | None = None, backend: str = "dds") -> dict:
     """Run plant + controller in wall mode for ``seconds``; their figures as a dict.
 
     ``plant_flags`` / ``controller_flags``: extra real-time options of each node (e.g.
-    ``--busy-wait``, ``--cpu 1``, ``--cpu-dma-latency 0``)."""
-    env = _env(domain_id)
+    ``--busy-wait``, ``--cpu 1``, ``--cpu-dma-latency 0``). ``backend="rclpy"``: both nodes
+    on rclpy, in Jazzy's environment (``/opt/jazzy``, rmw_cyclonedds_cpp, loopback)."""
+    env = jazzy_env.env(domain_id, rig=True) if backend == "rclpy" else _env(domain_id)
+    plant_flags = ("--backend", backend, *plant_flags)
+    controller_flags = ("--backend", backend, *controller_flags)
     with tempfile.TemporaryDirectory(prefix="bench-rt-") as tmp:
         stats = Path(tmp) / "plant.json"
         ros = ["--ros-args", "--params-file", str(PAPER)]
@@ -152,6 +159,7 @@ def run_rig(seconds: float, domain_id: int, rt_priority: int = 0,
         s = json.loads(stats.read_text())
     steps = round(seconds / 0.001)
     return {
+        "backend": backend,
         "seconds": seconds,
         "rt_priority": rt_priority,
         "plant_flags": list(plant_flags),
@@ -194,12 +202,18 @@ def tuned_cpus() -> tuple[int, set[int]] | None:
     return cpus[-1], set(cpus[:-1])
 
 
-def format_table(floor: dict, paced: dict, platform: list[dict], rigs: list[dict]) -> str:
+def format_table(floor: dict, paced: dict, platform: list[dict], rigs: list[dict],
+                 rclpy_floors: tuple[dict, dict] | None = None) -> str:
     rows = [
         ("raw DDS ping-pong, back to back (floor)", floor["p50_us"], floor["p99_us"],
          floor["max_us"]),
         ("raw DDS ping-pong, one per 10 ms", paced["p50_us"], paced["p99_us"], paced["max_us"]),
     ]
+    if rclpy_floors is not None:
+        rows += [("rclpy ping-pong, back to back (rclpy floor)", rclpy_floors[0]["p50_us"],
+                  rclpy_floors[0]["p99_us"], rclpy_floors[0]["max_us"]),
+                 ("rclpy ping-pong, one per 10 ms", rclpy_floors[1]["p50_us"],
+                  rclpy_floors[1]["p99_us"], rclpy_floors[1]["max_us"])]
     rows += [(f"rig {r['label']}: joint_states -> table_torque", r["latency_p50_us"],
               r["latency_p99_us"], r["latency_max_us"]) for r in rigs]
     w = max(len(r[0]) for r in rows)
@@ -219,15 +233,17 @@ def format_table(floor: dict, paced: dict, platform: list[dict], rigs: list[dict
             for a, b, i, c, d, e in lines]
     out.append("")
     for r in rigs:
-        ratio = r["latency_p99_us"] / floor["p99_us"]
-        ratio_paced = r["latency_p99_us"] / paced["p99_us"]
+        f, fp = (floor, paced) if r["backend"] == "dds" else rclpy_floors
+        ratio = r["latency_p99_us"] / f["p99_us"]
+        ratio_paced = r["latency_p99_us"] / fp["p99_us"]
         flags = " ".join(r["plant_flags"]) or "no options"
         out += [
             (f"rig {r['label']}: {flags} (plant), "
              f"controller on CPUs {r['controller_cpus'] or 'any'}"),
             (f"  commands {r['commands']} (watchdog trips {r['watchdog_trips']}), CPU plant / "
              f"controller {r['cpu_plant_percent']:.1f} % / {r['cpu_controller_percent']:.1f} %"),
-            (f"  latency p99 / floor p99: {ratio:.2f} back to back, {ratio_paced:.2f} paced "
+            (f"  latency p99 / {r['backend']} floor p99: {ratio:.2f} back to back, "
+             f"{ratio_paced:.2f} paced "
              f"(target <= 2); misses {r['deadline_misses']} in {r['miss_incidents']} stalls "
              "(target 0)"),
         ]
@@ -246,8 +262,15 @@ def main(argv: list[str] | None = None) -> int:
                    help="default set-up: run plant and controller with SCHED_FIFO priority N")
     p.add_argument("--cpu-dma-latency", type=int, metavar="US",
                    help="tuned set-up: the plant also holds /dev/cpu_dma_latency at US µs")
+    p.add_argument("--backends", default="dds,rclpy" if jazzy_env.available() else "dds",
+                   help="comma-separated: dds, rclpy (default both where /opt/jazzy exists)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = p.parse_args(argv)
+    backends = [b for b in args.backends.split(",") if b]
+    if not set(backends) <= {"dds", "rclpy"}:
+        p.error(f"--backends {args.backends!r}: dds and/or rclpy")
+    if "rclpy" in backends and not jazzy_env.available():
+        p.error(jazzy_env.SKIP_REASON)
     if not args.seconds > 0:
         p.error("--seconds must be > 0")
     tuned = tuned_cpus()
@@ -257,31 +280,41 @@ def main(argv: list[str] | None = None) -> int:
     try:
         floor = run_pingpong(args.pingpong_samples, 200, domain_id=base)
         paced = run_paced_pingpong(0.01, args.paced_samples, base + 1)
+        rclpy_floors = None
+        if "rclpy" in backends:
+            rclpy_floors = (
+                rclpy_pingpong.run_pingpong(args.pingpong_samples, 200, domain_id=base + 4),
+                rclpy_pingpong.run_pingpong(args.paced_samples, 20, 0.01, domain_id=base + 5))
         platform = [run_deadline_loop(args.seconds, "sleep", None)]
         rigs = []
-        if args.setups in ("default", "both"):
-            r = run_rig(args.seconds, base + 2, args.rt_priority)
-            r["label"] = "default" if not args.rt_priority else f"fifo{args.rt_priority}"
-            rigs.append(r)
-        if args.setups in ("tuned", "both"):
-            loop_cpu, others = tuned
-            platform.append(run_deadline_loop(args.seconds, "busy", loop_cpu))
-            flags = ("--busy-wait", "--cpu", str(loop_cpu))
-            if args.cpu_dma_latency is not None:
-                flags += ("--cpu-dma-latency", str(args.cpu_dma_latency))
-            r = run_rig(args.seconds, base + 3, 0, flags, (), others)
-            r["label"] = "tuned"
-            rigs.append(r)
+        for k, backend in enumerate(backends):
+            tag = "" if backend == "dds" else " rclpy"
+            if args.setups in ("default", "both"):
+                r = run_rig(args.seconds, base + 6 + 2 * k, args.rt_priority, backend=backend)
+                r["label"] = ("default" if not args.rt_priority
+                              else f"fifo{args.rt_priority}") + tag
+                rigs.append(r)
+            if args.setups in ("tuned", "both"):
+                loop_cpu, others = tuned
+                if k == 0:
+                    platform.append(run_deadline_loop(args.seconds, "busy", loop_cpu))
+                flags = ("--busy-wait", "--cpu", str(loop_cpu))
+                if args.cpu_dma_latency is not None:
+                    flags += ("--cpu-dma-latency", str(args.cpu_dma_latency))
+                r = run_rig(args.seconds, base + 7 + 2 * k, 0, flags, (), others,
+                            backend=backend)
+                r["label"] = "tuned" + tag
+                rigs.append(r)
     except (RuntimeError, ValueError, subprocess.SubprocessError) as e:
         print(f"bench_realtime: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return 130
     if args.json:
-        print(json.dumps({"floor": floor, "floor_paced": paced, "platform": platform,
-                          "rigs": rigs}, indent=2))
+        print(json.dumps({"floor": floor, "floor_paced": paced, "rclpy_floors": rclpy_floors,
+                          "platform": platform, "rigs": rigs}, indent=2))
     else:
-        print(format_table(floor, paced, platform, rigs))
+        print(format_table(floor, paced, platform, rigs, rclpy_floors))
     return 0
 
 

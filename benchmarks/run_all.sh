@@ -14,6 +14,8 @@ echo "== offline bags: drillstring-sim -o against the same command without -o (5
 python benchmarks/bench_bag.py --json | tee "$out/bag.txt"
 echo "== real time: plant 1 kHz / controller 100 Hz vs raw DDS ping-pong (${secs} s)"
 python benchmarks/bench_realtime.py --seconds "$secs" --json > "$out/realtime.json"
+echo "== lockstep rig: drillstring-rig steps/s vs the DDS (and rclpy) ping-pong p50"
+python benchmarks/bench_lockstep.py --json > "$out/lockstep.json"
 echo "== recorder: joint_states + Float64 topics at 1 kHz (${secs} s)"
 python benchmarks/bench_recorder.py --seconds "$secs" --json > "$out/recorder.json"
 if [ -f benchmarks/bench_map.py ]; then

@@ -16,7 +16,8 @@ torque_limit (N·m, 0 = none), actuator.slew_rate / lag / delay, sensor.surface_
 surface_damping (the torque sub's section, for ztorque), the law's own (pd.k1..k3,
 pid.k1..k3, pid.ki, softspeed.kp, softspeed.ki, ztorque.kp, ztorque.ki, ztorque.impedance,
 ztorque.tau_f), and
-use_sim_time (the node clock follows /clock; only used for logging here). Set them with
+use_sim_time (the node clock follows /clock: it stamps /parameter_events; the law never reads
+a clock). Set them with
 ``--ros-args --params-file FILE -p name:=value``.
 """
 
@@ -41,7 +42,6 @@ from drillstring_control.nodes._controller_core import (
     measurement_from_joint_state,
 )
 from drillstring_sim import topics
-from drillstring_sim.nodes._clock import SimClock
 from drillstring_sim.nodes._node_main import Stopper, ros_node, run_node, startup
 from drillstring_sim.nodes._realtime import add_realtime_arguments
 from drillstring_sim.ros.parameters import LiveConfig
@@ -70,15 +70,13 @@ def build_parser() -> argparse.ArgumentParser:
 class ControllerNode:
     """Wires a :class:`ControllerCore` to a transport node."""
 
-    def __init__(self, core: ControllerCore, node: Any, use_sim_time: bool,
-                 log: logging.Logger) -> None:
+    def __init__(self, core: ControllerCore, node: Any, log: logging.Logger) -> None:
         from drillstring_sim.ros import msgs
 
         self.msgs, self.core, self.node, self.log = msgs, core, node, log
         self.transport = node.transport
         self.pending_enable: list[bool] = []
         self.pending_js: list[Any] = []
-        self.clock = SimClock() if use_sim_time else None
         self.first = True
         sub = node.create_subscription
         # latched by the rig, or volatile from `ros2 topic pub`: both switch the law
@@ -86,9 +84,6 @@ class ControllerNode:
             topics.CONTROLLER_ENABLE.name, topics.CONTROLLER_ENABLE.type_name, self._on_enable)
         self.sub_js = sub(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
                           topics.JOINT_STATES.qos, self.pending_js.append)
-        if self.clock is not None:
-            sub(topics.CLOCK_TOPIC.name, topics.CLOCK_TOPIC.type_name, topics.CLOCK_TOPIC.qos,
-                lambda c: self.clock.on_clock(msgs.to_nanoseconds(c.clock)))
         self.pub_cmd = node.create_publisher(topics.TABLE_TORQUE.name,
                                              topics.TABLE_TORQUE.type_name,
                                              topics.TABLE_TORQUE.qos)
@@ -174,7 +169,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
             controller_parameter_specs(), on_set=live.on_set, on_change=live.on_change))
         ctrl, coupling = startup(lambda: live.start(values))
         cores.append(ControllerCore(ctrl, coupling))
-        cn = ControllerNode(cores[0], node, bool(values.get("use_sim_time")), log)
+        cn = ControllerNode(cores[0], node, log)
         log.info("%s: %r, backend %s", node.fully_qualified_name, ctrl, node.transport.backend)
         cn.spin(stopper, busy_wait=args.busy_wait)
         log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))

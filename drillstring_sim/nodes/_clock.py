@@ -5,8 +5,8 @@ nominal step. In ``wall`` and ``sim`` mode a :class:`PacedClock` maps node time 
 ``time.monotonic()`` deadlines (``rate`` node seconds per wall second); in ``lockstep``
 the plant does not pace at all and time advances when every peer has answered.
 
-Other nodes follow ``use_sim_time`` semantics with a :class:`SimClock`: their time is the
-last ``/clock`` message received, 0 before the first.
+Other nodes follow ``use_sim_time`` through their transport node's clock
+(:mod:`drillstring_sim.ros.clock`).
 """
 
 from __future__ import annotations
@@ -51,26 +51,3 @@ class PacedClock:
     def now_ns(self) -> int:
         """Current node time, ns."""
         return int((time.monotonic() - self.origin) * self.rate * 1e9)
-
-
-class SimClock:
-    """``use_sim_time``: the time of the last ``/clock`` message, 0 before the first.
-
-    Time never runs backwards here: an older ``/clock`` sample (a restarted plant) is
-    taken as a jump only if :attr:`allow_backwards` is set.
-    """
-
-    def __init__(self, allow_backwards: bool = True) -> None:
-        self._t_ns = 0
-        self.received = 0
-        self.allow_backwards = allow_backwards
-
-    def on_clock(self, t_ns: int) -> None:
-        """Feed one ``/clock`` sample (ns)."""
-        if t_ns >= self._t_ns or self.allow_backwards:
-            self._t_ns = int(t_ns)
-        self.received += 1
-
-    def now_ns(self) -> int:
-        """Current node time, ns (0 before the first ``/clock``)."""
-        return self._t_ns

@@ -45,8 +45,22 @@ class Procs:
         self.procs: dict[str, subprocess.Popen] = {}
 
     def start(self, name: str, cmd: list[str], **kw: Any) -> subprocess.Popen:
+        """Start a node with SIGINT ignored until its own handler is installed.
+
+        A terminal's Ctrl-C reaches the whole process group. A node still importing would
+        die of it with a KeyboardInterrupt traceback; ignored at exec, Python keeps SIGINT
+        ignored until the node's runner routes it to its stop flag, and the launcher stops
+        such a node itself (:meth:`stop_all`). An ignored disposition is inherited through
+        exec, a handler is not: so the launcher ignores SIGINT for the instant of the spawn.
+        """
         self.log.debug("starting %s: %s", name, " ".join(cmd))
-        p = subprocess.Popen(cmd, env=dict(os.environ), **kw)
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            p = subprocess.Popen(cmd, env=dict(os.environ), **kw)
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, old)
         self.procs[name] = p
         return p
 
@@ -94,6 +108,8 @@ class Procs:
 
     def failed_early(self, exclude: str) -> bool:
         """Whether a node other than ``exclude`` has exited (it should run to the end)."""
+        if self.stopper.stopped:  # the nodes are stopping with us (Ctrl-C to the group)
+            return False
         for name, p in self.procs.items():
             if name != exclude and p.poll() is not None:
                 self.log.error("%s exited early with status %s", name, p.returncode)
@@ -121,7 +137,10 @@ class Procs:
             if name == "recorder" and self.procs[name].poll() is None:
                 time.sleep(RECORDER_DRAIN_S)
             code = self._stop(name, signal.SIGINT if name == "recorder" else signal.SIGTERM)
-            if code != 0:
+            if self.stopper.stopped and code in (-signal.SIGINT, -signal.SIGTERM):
+                # interrupted: a node still starting up ends by the signal, not an error
+                self.log.info("%s stopped while starting up", name)
+            elif code != 0:
                 self.log.error("%s exited with status %s", name, code)
                 ok = False
         return ok

@@ -23,7 +23,8 @@ Times (--clock):
         log_time t_k. A message is written once a later /clock has arrived, or when no
         /clock has arrived for 0.1 s (wall), so late deliveries are ordered correctly.
   wall  log_time is the wall-clock (system, ns since the epoch) receive time.
-  auto  (default) sim if a /clock message arrives within --clock-wait s of the first
+  auto  (default; sim when the node's use_sim_time parameter is true) sim if a /clock message
+        arrives within --clock-wait s of the first
         message on a topic that is not latched, else wall; fixed for the whole file.
         (Latched setpoints such as WOB are sent at start-up, long before the plant's
         first /clock, so they do not start the wait.) Messages are held in memory until
@@ -437,8 +438,15 @@ def run(args: argparse.Namespace) -> int:
     transport = create_transport(args.backend, args=ra)
     try:
         node = transport.create_node(NODE_NAME, namespace)
-        node.declare_parameters([])  # use_sim_time, and the parameter services every node has
+        # use_sim_time, and the parameter services every node has; use_sim_time true is
+        # --clock sim (log times on /clock, as `ros2 bag record --use-sim-time`)
+        values = node.declare_parameters([])
         node.get_logger()
+        if values.get("use_sim_time"):
+            if args.clock == "wall":
+                raise ParameterError("--clock wall contradicts use_sim_time:=true (log times "
+                                     "would be wall time); drop one of them")
+            args.clock = "sim"
         writer = BagWriter(out, compression=args.compression,
                            flush_interval_s=args.flush_interval, atomic=False)
     except BaseException:

@@ -4,7 +4,7 @@ VALUE is a force with an optional unit: ``20kN``, ``20 kN``, ``20000``, ``20000N
 ``0.02MN`` (N when no unit is given). The value is published on ``wob`` (std_msgs/Float64, N;
 RELIABLE, TRANSIENT_LOCAL, depth 1) once a subscriber (the plant) is matched, and the tool
 exits when every matched subscriber has acknowledged it. Exit status: 0 delivered, 1 nobody
-took it within ``--timeout``, 2 bad value or arguments.
+took it within ``--timeout`` (or Ctrl-C came first), 2 bad value or arguments.
 """
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ import argparse
 import math
 import re
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 
 from drillstring_sim import topics
 from drillstring_sim.nodes._node_main import (
@@ -77,6 +78,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Slice of a wait between two looks at the stop flag (s): Ctrl-C is answered this fast.
+_WAIT_SLICE_S = 0.05
+
+
+def _until(stopper: Stopper, timeout: float, wait: Callable[[float], bool]) -> bool:
+    """``wait(seconds) -> done`` in slices until done, ``timeout`` or a stop request."""
+    deadline = time.monotonic() + timeout
+    while not stopper.stopped:
+        remaining = deadline - time.monotonic()
+        if wait(max(0.0, min(_WAIT_SLICE_S, remaining))):
+            return True
+        if remaining <= 0:
+            return False
+    return False
+
+
+def _interrupted(topic: str, value: float) -> int:
+    print(f"{PROG}: interrupted: {topic} = {value:g} N not delivered", file=sys.stderr)
+    return EXIT_FAILED
+
+
 def _body(argv: Sequence[str], stopper: Stopper) -> int:
     ra = startup(lambda: parse_ros_args(argv))
     # "-5kN" is a (negative, hence refused) value, not an option: say so to argparse
@@ -97,12 +119,18 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
         pub = node.create_publisher(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos)
         # latched: a subscriber that matches later still gets the value from our history
         pub.publish(msgs.Float64(data=value))
-        if not pub.wait_for_subscribers(1, args.timeout):
+        matched = _until(stopper, args.timeout, lambda s: pub.wait_for_subscribers(1, s))
+        if stopper.stopped:
+            return _interrupted(pub.topic, value)
+        if not matched:
             print(f"{PROG}: error: no subscriber on {pub.topic} within {args.timeout:g} s "
                   "(is the plant running, in this namespace and ROS_DOMAIN_ID?)",
                   file=sys.stderr)
             return EXIT_FAILED
-        if not pub.wait_for_acks(args.timeout):
+        acked = _until(stopper, args.timeout, pub.wait_for_acks)
+        if stopper.stopped:
+            return _interrupted(pub.topic, value)
+        if not acked:
             print(f"{PROG}: error: {pub.topic} = {value:g} N was not acknowledged within "
                   f"{args.timeout:g} s", file=sys.stderr)
             return EXIT_FAILED

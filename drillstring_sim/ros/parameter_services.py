@@ -11,7 +11,6 @@ table.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -141,7 +140,7 @@ class ParameterServices:
             return [msgs.Parameter(name=n, value=to_message(v)) for n, v in items]
 
         self.events.publish(msgs.ParameterEvent(
-            stamp=msgs.stamp_from_ns(time.time_ns()), node=event.node,
+            stamp=msgs.stamp_from_ns(self.node.now_ns()), node=event.node,
             new_parameters=params(event.new), changed_parameters=params(event.changed)))
 
     def _flush_events(self) -> None:

@@ -150,6 +150,10 @@ class RclpyPublisher(Publisher):
         self._node._rcl.destroy_publisher(self._pub)
 
 
+#: Most samples one subscription callback takes from its queue beyond the one rclpy gave it.
+DRAIN_MAX = 256
+
+
 class RclpySubscription(Subscription):
     """rclpy subscriptions of one topic (raw: the callback decodes with the codec).
 
@@ -186,12 +190,32 @@ class RclpySubscription(Subscription):
         self._logged_malformed = False
 
     def _add(self, profile: QosProfile) -> None:
+        made: list[Any] = []
+
+        def on_sample(data: bytes, info: Any) -> None:
+            self._on_sample(data, info)
+            self._drain(made[0])
+
         sub = self._node._rcl.create_subscription(
-            type_support(self.type_name), self._given, self._on_sample, rclpy_qos(profile),
+            type_support(self.type_name), self._given, on_sample, rclpy_qos(profile),
             raw=True)
+        made.append(sub)
         self.topic = sub.topic_name
         self._subs.append(sub)
         self.requests.append(profile)
+
+    def _drain(self, sub: Any) -> None:
+        """Take what else waits in ``sub``'s queue now: rclpy's executor runs one callback
+        per step (a wait set built in Python, ~170 µs), so a backlog would cost a step per
+        sample and a recorder would fall ever further behind the rig."""
+        for _ in range(DRAIN_MAX):
+            if self._closed:
+                return
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            self._on_sample(*taken)
 
     def _on_sample(self, data: bytes, info: Any) -> None:
         if self._closed:
@@ -202,8 +226,11 @@ class RclpySubscription(Subscription):
                 return
             self._newest = source_ns
         elif self._mode == "once":
-            # the writer's source time and sequence number: the same sample from two readers
-            key = (source_ns, int(info.get("publication_sequence_number", 0)))
+            # the writer's source time and sequence number: the same sample from two readers.
+            # rclpy gives None where the RMW does not report sequence numbers (rmw's
+            # ..._SEQUENCE_NUMBER_UNSUPPORTED): then the sample's bytes tell it apart
+            seq = info.get("publication_sequence_number")
+            key = (source_ns, int(seq) if seq is not None else hash(bytes(data)))
             if key in self._seen:
                 return
             self._seen.add(key)
@@ -374,6 +401,9 @@ class RclpyNode(Node):
                                       ", ".join(ignored))
         return {n: _plain(rcl.get_parameter(n).value) for n in names}
 
+    def now_ns(self) -> int:
+        return int(self._rcl.get_clock().now().nanoseconds)
+
     def get_logger(self) -> logging.Logger:
         """The node's Python logger, handing every record to rclpy's logger of the node (which
         prints it and publishes ``/rosout`` as the ROS arguments say)."""
@@ -474,17 +504,21 @@ class RclpyTransport(Transport):
         return False
 
     def spin_once(self, timeout_s: float = 0.0) -> int:
-        """One executor step: wait up to ``timeout_s`` and run what it yields.
+        """Wait up to ``timeout_s`` for work, then run everything ready, as the DDS backend.
 
-        Unlike the DDS backend this does not drain: every rclpy ``spin_once`` builds a wait
-        set in Python (about 170 µs on the 2-core test machine even when nothing is ready),
-        so an extra step just to find nothing doubles the cost of a message. The rig's loops
-        spin until they have what they wait for, so one step per call suffices.
+        An rclpy executor step runs one callback, and each of our subscription callbacks
+        takes its whole queue (:meth:`RclpySubscription._drain`); so after a step that ran
+        something, further steps run until one finds nothing. Every step builds a wait set
+        in Python (about 170 µs on the 2-core test machine even when nothing is ready): that
+        last empty step is the price of not leaving a ready topic behind.
         """
         self._check_open()
         if self._take_interrupt():
             return 0
-        count = self._spin_step(max(0.0, timeout_s))
+        count = step = self._spin_step(max(0.0, timeout_s))
+        while step and not self._interrupted:
+            step = self._spin_step(0.0)
+            count += step
         self._take_interrupt()
         return count
 

@@ -341,6 +341,14 @@ class Node(ABC):
         """
 
     @abstractmethod
+    def now_ns(self) -> int:
+        """The node's ROS time, ns since the epoch: the wall clock, or with ``use_sim_time``
+        true the last ``/clock`` received (0 before the first), as an rclpy node's clock.
+
+        It stamps the node's ``/rosout`` records and ``/parameter_events``.
+        """
+
+    @abstractmethod
     def get_logger(self) -> Any:
         """The node's ``logging.Logger`` (named as rcl names it), with the handlers the ROS
         arguments ask for: stdout, ``/rosout``, the log file."""

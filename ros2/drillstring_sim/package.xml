@@ -19,6 +19,14 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- parameter services and events, /rosout records -->
+  <exec_depend>rcl_interfaces</exec_depend>
+  <!-- the rclpy backend finds message classes by type name -->
+  <exec_depend>rosidl_runtime_py</exec_depend>
+  <!-- launch/rig.launch.py -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
 
   <!-- Python libraries with rosdep keys (rosdistro rosdep/python.yaml). -->
   <exec_depend>python3-numpy</exec_depend>
@@ -30,8 +38,8 @@
     mcap (MCAP writer/reader), rosbags (Jazzy message definitions, type hashes, CDR) and
     cyclonedds==11.0.1 (the Python binding behind the rig's own DDS backend; the ROS package
     named "cyclonedds" is the C library, not this binding). Install them with pip, e.g.
-      python3 -m pip install "mcap>=1.6" "rosbags>=0.10" "cyclonedds==11.0.1"
-    (see ros2/README.md).
+      pip install -r <(python3 ros2/python_deps.py)
+    into the workspace's venv (see ros2/README.md).
   -->
 
   <test_depend>python3-pytest</test_depend>

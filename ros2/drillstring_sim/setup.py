@@ -38,6 +38,8 @@ setup(
         # parameter files, for `--ros-args --params-file $(ros2 pkg prefix ...)/share/...`
         ("share/" + PACKAGE + "/config", ["config/paper.yaml"]),
         ("share/" + PACKAGE + "/config/scenarios", sorted(glob("config/scenarios/*.yaml"))),
+        # `ros2 launch drillstring_sim rig.launch.py`
+        ("share/" + PACKAGE + "/launch", ["launch/rig.launch.py"]),
     ],
     python_requires=">=3.10",
     zip_safe=False,

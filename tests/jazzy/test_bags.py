@@ -23,7 +23,7 @@ ROOT = jazzy_env.ROOT
 
 def run(domain, *args, timeout=120):
     p = subprocess.run([sys.executable, "-m", *args], env=node_env(domain), cwd=ROOT,
-                       capture_output=True, text=True, timeout=timeout)
+                       capture_output=True, text=True, timeout=timeout, check=False)
     assert p.returncode == 0, p.stdout + p.stderr
     return p
 
@@ -108,12 +108,16 @@ def test_ros2_bag_play_into_a_fresh_controller_reproduces_the_commands(domain, t
     assert len({u for u in commands.values()}) > 10 and max(commands) >= 34.9e9
 
 
-def test_ros2_bag_play_clock_drives_the_recorder_in_sim_time(domain, tmp_path, procs):
+@pytest.mark.parametrize("sim_time", [["--clock", "sim"], ["--ros-args", "-p",
+                                                           "use_sim_time:=true"]],
+                         ids=["clock-sim", "use_sim_time"])
+def test_ros2_bag_play_clock_drives_the_recorder_in_sim_time(domain, tmp_path, procs,
+                                                             sim_time):
     bag = tmp_path / "sim.mcap"
     run(domain, "drillstring_sim.cli.sim", "fig3_pd", "--duration", "30", "-o", str(bag))
     out = tmp_path / "again.mcap"
     rec = procs.rig(domain, "recorder", "drillstring_sim.nodes.recorder", "-o", str(out),
-                    "--clock", "sim", "--backend", "dds", "joint_states", "/clock")
+                    "--backend", "dds", "joint_states", "/clock", *sim_time)
     time.sleep(2)
     jazzy_env.ros2("bag", "play", str(bag), "--clock", "100", "--start-offset", "10",
                    "--playback-duration", "4", "--delay", "1", domain=domain, timeout=60)

@@ -79,12 +79,13 @@ def test_wrapper_links_to_the_import_package_instead_of_copying_it(pkg):
     assert link.is_symlink(), f"ros2/{pkg}/{pkg} must be a symlink to ../../{pkg}"
     assert os.readlink(link) == f"../../{pkg}", "relative, so it survives a clone or a copy"
     assert link.resolve() == (REPO / pkg).resolve()
-    # no second copy of any module in the wrapper itself (links are not followed)
+    # no second copy of any module in the wrapper itself (links are not followed); launch
+    # files are the wrapper's own (ROS 2 data, installed to share/)
     stray = [
         Path(d, f).relative_to(WRAPPERS)
         for d, _, files in os.walk(WRAPPERS / pkg)
         for f in files
-        if f.endswith(".py") and f != "setup.py"
+        if f.endswith(".py") and f != "setup.py" and not f.endswith(".launch.py")
     ]
     assert stray == []
 
@@ -122,6 +123,62 @@ def test_executables_match_the_pip_console_scripts(pkg):
     assert {exe: target.split(":")[0] for exe, target in declared.items()} == expected
     for exe, target in declared.items():
         assert pip_scripts[f"drillstring-{exe}"] == target
+
+
+#: What an import of the code needs from a ROS 2 install, as package.xml keys: ROS packages,
+#: and Python libraries by their rosdep keys (rosdistro's rosdep/python.yaml).
+ROSDEP_KEYS = {
+    "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
+    "matplotlib": "python3-matplotlib", "rclpy": "rclpy", "rcl_interfaces": "rcl_interfaces",
+    "launch": "launch", "launch_ros": "launch_ros", "ament_index_python": "ament_index_python",
+    "rosidl_runtime_py": "rosidl_runtime_py",
+}
+#: Libraries rosdep has no key for: pip installs them (ros2/python_deps.py; lz4 and dask are
+#: optional extras), so no package.xml entry; typing_extensions is read by type checkers only.
+#: The ROS message packages the rclpy backend imports are checked separately.
+PIP_ONLY = {"mcap", "rosbags", "cyclonedds", "zstandard", "lz4", "dask", "typing_extensions"}
+PROJECT = {"drillstring_sim", "drillstring_control"}
+
+
+def _imports(paths: list[Path]) -> set[str]:
+    """Top-level modules every ``import`` in the files names (function-level ones too)."""
+    found: set[str] = set()
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                found |= {a.name.split(".")[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                found.add(node.module.split(".")[0])
+    return found
+
+
+def _code_of(pkg: str) -> list[Path]:
+    files = sorted((REPO / pkg).rglob("*.py"))
+    if pkg == "drillstring_sim":
+        files += sorted((WRAPPERS / pkg / "launch").glob("*.py"))
+    return files
+
+
+def _exec_depends(pkg: str) -> set[str]:
+    return {e.text for e in _manifest(pkg).iter("exec_depend")}
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_manifest_declares_what_the_code_imports(pkg):
+    third_party = _imports(_code_of(pkg)) - set(sys.stdlib_module_names) - PROJECT - {"__future__"}
+    unknown = third_party - set(ROSDEP_KEYS) - PIP_ONLY
+    assert not unknown, f"{pkg} imports {unknown}: give each a rosdep key or list it as pip-only"
+    missing = {ROSDEP_KEYS[m] for m in third_party & set(ROSDEP_KEYS)} - _exec_depends(pkg)
+    assert not missing, f"ros2/{pkg}/package.xml lacks exec_depend {sorted(missing)}"
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_manifest_declares_the_message_packages_the_rclpy_backend_loads(pkg):
+    from drillstring_sim.ros.typesupport import RIG_TYPES
+
+    # rmw_dds_common's graph message is the DDS backend's own business (no ROS install)
+    packages = {t.split("/")[0] for t in RIG_TYPES} - {"rmw_dds_common"}
+    assert packages | {"builtin_interfaces"} <= _exec_depends(pkg)
 
 
 # --- colcon builds --------------------------------------------------------------------------

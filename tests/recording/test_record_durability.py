@@ -155,3 +155,13 @@ def test_write_error_mid_run_stops_cleanly_with_exit_1(procs, tmp_path):
     assert "File too large" in rec.stderr and "recording stopped after" in rec.stderr
     steps = js_steps(out)  # readable up to the last flushed chunk
     assert steps and steps == list(range(len(steps)))
+
+
+def test_clock_wall_with_use_sim_time_is_exit_2_naming_both(tmp_path):
+    out = tmp_path / "x.mcap"
+    done = subprocess.run([*recorder_args(out), "--clock", "wall", "--ros-args", "-p",
+                           "use_sim_time:=true"], check=False, capture_output=True, text=True,
+                          env=child_env(), timeout=30)
+    assert done.returncode == 2, done.stderr
+    assert "--clock wall" in done.stderr and "use_sim_time" in done.stderr
+    assert not out.exists()  # refused before anything was written

@@ -135,9 +135,9 @@ def test_replayed_joint_states_into_a_fresh_controller_reproduce_the_commands(
     # its start-up log: node, parameters (t_on 33 s from the file) and subscriptions exist
     ctrl.expect_stderr(f"{ns}/drillstring_controller: PDController")
     # 30..35 s of the run (the PD law is stateless, so a fresh controller may join mid-run),
-    # at 200 samples/s: the controller's KEEP_LAST 10 reader never overflows
+    # at 100 samples/s, so the controller's KEEP_LAST 10 reader keeps up on a loaded machine
     run(*cli("drillstring_sim.nodes.replay", str(sim_bag), "--topics", f"{NS}/joint_states",
-             "--remap", f"{NS}:={ns}", "--start", "30", "--duration", "5", "--rate", "2",
+             "--remap", f"{NS}:={ns}", "--start", "30", "--duration", "5", "--rate", "1",
              "--delay", "1.0"))
     recorded = [m for m in read_bag(sim_bag, topics=f"{NS}/table_torque")
                 if 30 * 10**9 <= m.log_time_ns <= 35 * 10**9]

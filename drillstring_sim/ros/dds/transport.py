@@ -21,6 +21,7 @@ import time
 import weakref
 from typing import Any
 
+from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
 from cyclonedds.core import (
     DDSException,
     GuardCondition,
@@ -29,12 +30,12 @@ from cyclonedds.core import (
     ViewState,
     WaitSet,
 )
-from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.topic import Topic
 
 from drillstring_sim.errors import TransportError
 from drillstring_sim.ros import msgs, names, qos, rosout
+from drillstring_sim.ros.clock import CLOCK_TOPIC, CLOCK_TYPE, NodeClock
 from drillstring_sim.ros.dds import config
 from drillstring_sim.ros.dds._discovery import GraphAnnouncer
 from drillstring_sim.ros.dds._pubsub import (
@@ -91,6 +92,8 @@ class DdsNode(Node):
         self._services: list[DdsService] = []
         self.parameters: ParameterTable | None = None
         self._logger: logging.Logger | None = None
+        self._clock = NodeClock()
+        self._clock_sub: DdsSubscription | None = None
         self._closed = False
 
     def _check_open(self) -> None:
@@ -168,13 +171,33 @@ class DdsNode(Node):
             else list(specs)
         fqn = self.fully_qualified_name
         overrides, ignored = split_overrides(self._transport.ros_args, fqn, all_specs)
+        def changed(values: dict[str, Value]) -> None:
+            if "use_sim_time" in values:
+                self._use_sim_time(bool(values["use_sim_time"]))
+            if on_change is not None:
+                on_change(values)
+
         self.parameters = ParameterTable(fqn, all_specs, overrides, on_set=on_set,
-                                         on_change=on_change)
+                                         on_change=changed)
+        self._use_sim_time(bool(self.parameters.values.get("use_sim_time")))
         self._param_services = ParameterServices(self, self.parameters)
         if ignored:
             self.get_logger().warning("ignoring parameter(s) this node does not declare: %s",
                                       ", ".join(ignored))
         return dict(self.parameters.values)
+
+    def _use_sim_time(self, on: bool) -> None:
+        self._clock.use_sim_time(on)
+        if on and self._clock_sub is None:
+            self._clock_sub = self.create_subscription(
+                CLOCK_TOPIC, CLOCK_TYPE, qos.CLOCK,
+                lambda c: self._clock.on_clock(msgs.to_nanoseconds(c.clock)))
+        elif not on and self._clock_sub is not None:
+            self._clock_sub.close()
+            self._clock_sub = None
+
+    def now_ns(self) -> int:
+        return self._clock.now_ns()
 
     def get_logger(self) -> logging.Logger:
         if self._logger is None:
