@@ -65,6 +65,10 @@ def test_ros2_bag_info_reads_every_kind_of_bag_we_write(domain, tmp_path, procs)
         assert info["distro"] == "jazzy", path
         assert info["counts"] == ours.counts and info["messages"] == sum(ours.counts.values())
         assert info["messages"] > 100, path
+        # and ros2 bag play opens and plays it (a second of it, fast)
+        played = jazzy_env.ros2("bag", "play", str(path), "--playback-duration", "1",
+                                "--rate", "10", domain=domain, timeout=60)
+        assert "Exception" not in played.stderr + played.stdout, played.stderr
 
 
 def test_ros2_bag_play_into_a_fresh_controller_reproduces_the_commands(domain, tmp_path, procs,
