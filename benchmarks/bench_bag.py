@@ -57,9 +57,9 @@ if how == "per-message":
     sys.exit(0)
 import numpy as np
 from mcap_ros2.writer import Writer
-from drillstring_sim.ros.typesupport import msgdef
-from drillstring_sim.timebase import s_to_ns
-from drillstring_sim.topics import PLANT_OUTPUTS
+from drillstring_common.ros.typesupport import msgdef
+from drillstring_common.timebase import s_to_ns
+from drillstring_common.ros.topics import PLANT_OUTPUTS
 names = list(result.disk_names)
 drive = result.table_torque if result.drive_torque is None else result.drive_torque
 topic = {s.name: s.resolve() for s in PLANT_OUTPUTS}

@@ -34,9 +34,9 @@ STEP_TOPICS = ("/clock", "joint_states", "table_velocity", "bit_velocity", "tabl
 
 PUBLISHER = r"""
 import json, sys, time
-from drillstring_sim.ros import msgs
-from drillstring_sim.ros.transport import create_transport
-from drillstring_sim import topics as T
+from drillstring_common.ros import msgs
+from drillstring_common.ros.transport import create_transport
+from drillstring_common.ros import topics as T
 seconds, rate, with_clock = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3] == "1"
 tr = create_transport("dds")
 node = tr.create_node("bench_plant", "/drillstring")

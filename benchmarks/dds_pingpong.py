@@ -64,7 +64,7 @@ class Float64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
 
 def _endpoints(domain_id: int, *, reader_topic: str, writer_topic: str):
     # the rig's own loopback configuration, so the floor is measured on the same network setup
-    from drillstring_sim.ros.dds.config import LOOPBACK_XML
+    from drillstring_common.ros.dds.config import LOOPBACK_XML
 
     domain = Domain(domain_id, LOOPBACK_XML)
     dp = DomainParticipant(domain_id)

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from drillstring_sim.nodes._latency import LatencyHistogram
+from drillstring_common.ros.latency import LatencyHistogram
 
 
 def run(seconds: float, period_s: float, busy: bool) -> dict:

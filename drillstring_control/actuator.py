@@ -21,9 +21,10 @@ from collections import deque
 
 import numpy as np
 
-from drillstring_control.base import Controller, Measurement, StatefulController, saturate
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import non_negative
+from drillstring_common.checks import non_negative
+from drillstring_common.errors import ParameterError
+from drillstring_common.measurement import Measurement
+from drillstring_control.base import Controller, StatefulController, saturate
 
 
 class Actuated(StatefulController):

@@ -14,6 +14,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from drillstring_common.errors import ConfigError, DrillStringError
 from drillstring_control.actuator import Actuated
 from drillstring_control.base import Controller, get_controller_class
 from drillstring_control.constant import ConstantTorque
@@ -21,7 +22,6 @@ from drillstring_control.pd import PDController, PDGains
 from drillstring_control.pid import PIDController
 from drillstring_control.softspeed import DEFAULT_I, DEFAULT_P, SoftSpeedController
 from drillstring_control.ztorque import DEFAULT_TAU_F, ZTorqueController
-from drillstring_sim.errors import ConfigError, DrillStringError
 
 COMMON = ("controller", "vd", "u0", "t_on", "torque_limit", "actuator.slew_rate",
           "actuator.lag", "actuator.delay", "sensor.surface_stiffness", "sensor.surface_damping")
@@ -94,7 +94,7 @@ PARAMETER_DOCS: dict[str, tuple[str, bool]] = {
 def controller_parameter_specs(base: dict[str, Any] | None = None) -> list[Any]:
     """The controller node's declared ROS parameters, defaults from :data:`DEFAULTS` updated
     by ``base`` (e.g. the scenario's values)."""
-    from drillstring_sim.ros.parameters import ParameterSpec
+    from drillstring_common.ros.parameters import ParameterSpec
 
     values = {**DEFAULTS, **(base or {})}
     return [ParameterSpec(name, values[name], desc, read_only=ro)
@@ -111,7 +111,7 @@ def surface_coupling_from_params(params: Mapping[str, Any], *, where: str = ""
                                  ) -> tuple[float, float]:
     """(k N·m/rad, c N·m·s/rad) of the surface torque sub's string section: the controller
     node computes ``surface_torque = k (φ_0 − φ_1) + c (ω_0 − ω_1)`` from joint_states."""
-    from drillstring_sim.physics._checks import non_negative
+    from drillstring_common.checks import non_negative
 
     p = {**DEFAULTS, **params}
     try:

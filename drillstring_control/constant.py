@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from drillstring_control.base import Controller, Measurement
-from drillstring_sim.physics._checks import finite
-from drillstring_sim.physics.torque import AffineTorque
+from drillstring_common.checks import finite
+from drillstring_common.measurement import Measurement
+from drillstring_common.torque import AffineTorque
+from drillstring_control.base import Controller
 
 
 @dataclass(frozen=True)

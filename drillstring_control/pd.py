@@ -12,16 +12,11 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from drillstring_control.base import (
-    Controller,
-    Measurement,
-    check_limit,
-    check_switch_time,
-    saturate,
-)
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import finite, non_negative
-from drillstring_sim.physics.torque import AffineTorque
+from drillstring_common.checks import finite, non_negative
+from drillstring_common.errors import ParameterError
+from drillstring_common.measurement import Measurement
+from drillstring_common.torque import AffineTorque
+from drillstring_control.base import Controller, check_limit, check_switch_time, saturate
 
 
 @dataclass(frozen=True)

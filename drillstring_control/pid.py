@@ -28,8 +28,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from drillstring_common.checks import finite, non_negative
+from drillstring_common.errors import ParameterError
+from drillstring_common.measurement import Measurement
 from drillstring_control.base import (
-    Measurement,
     StatefulController,
     check_limit,
     check_switch_time,
@@ -37,8 +39,6 @@ from drillstring_control.base import (
     where,
 )
 from drillstring_control.pd import PDGains
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import finite, non_negative
 
 
 @dataclass(eq=False)

@@ -24,17 +24,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from drillstring_common.checks import finite, non_negative
+from drillstring_common.measurement import Measurement, SurfaceMeasurement
 from drillstring_control.base import (
-    Measurement,
     StatefulController,
-    SurfaceMeasurement,
     check_limit,
     check_switch_time,
     saturate,
     where,
 )
 from drillstring_control.tuning import pipe_impedance, stick_slip_frequency
-from drillstring_sim.physics._checks import finite, non_negative
 from drillstring_sim.physics.params import paper_chain
 
 #: Default gains for the paper's chain (see module docstring).

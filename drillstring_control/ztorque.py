@@ -27,10 +27,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from drillstring_control.base import SurfaceMeasurement, saturate
+from drillstring_common.checks import non_negative, positive
+from drillstring_common.measurement import SurfaceMeasurement
+from drillstring_control.base import saturate
 from drillstring_control.softspeed import DEFAULT_I, DEFAULT_P, _SurfaceLaw
 from drillstring_control.tuning import stick_slip_frequency
-from drillstring_sim.physics._checks import non_negative, positive
 
 DEFAULT_TAU_F = round(2.0 / stick_slip_frequency(), 6)
 

@@ -6,7 +6,7 @@ All quantities are SI (s, rad/s, N·m); times are absolute sample times of the
 result (``r.t``), not offsets from its start.
 
 Every function validates the result first (:func:`check_result`) and raises
-:class:`~drillstring_sim.errors.ParameterError` (a ``ValueError``) naming the
+:class:`~drillstring_common.errors.ParameterError` (a ``ValueError``) naming the
 offending argument when the result or an option is unusable.
 """
 
@@ -19,7 +19,7 @@ from typing import Literal
 import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
-from drillstring_sim.errors import ParameterError
+from drillstring_common.errors import ParameterError
 from drillstring_sim.result import STICK, SimResult
 
 __all__ = [

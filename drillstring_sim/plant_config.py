@@ -11,8 +11,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from drillstring_sim.errors import ConfigError, DrillStringError
-from drillstring_sim.physics._checks import finite, non_negative, positive
+from drillstring_common.checks import finite, non_negative, positive
+from drillstring_common.errors import ConfigError, DrillStringError
 from drillstring_sim.physics.friction import DEFAULT_FRICTION_LAW, FrictionParams, get_friction_law
 from drillstring_sim.physics.model import DrillStringModel
 from drillstring_sim.physics.params import ChainParams, paper_chain, paper_friction
@@ -133,7 +133,7 @@ def plant_params(cfg: PlantConfig) -> dict[str, Any]:
 
 def plant_parameter_specs(base: PlantConfig | None = None) -> list[Any]:
     """The plant node's declared ROS parameters, defaults from ``base`` (the paper's plant)."""
-    from drillstring_sim.ros.parameters import ParameterSpec
+    from drillstring_common.ros.parameters import ParameterSpec
 
     values = plant_params(base or PlantConfig())
     return [ParameterSpec(name, values[name], desc, read_only=ro)

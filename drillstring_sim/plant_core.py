@@ -10,8 +10,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import finite, non_negative
+from drillstring_common.checks import finite, non_negative
+from drillstring_common.errors import ParameterError
 from drillstring_sim.physics.model import MODE_NAMES, bit_torque
 from drillstring_sim.physics.stepper import GridSamples, HybridStepper, TorqueInput, held
 from drillstring_sim.plant_config import PlantConfig

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from drillstring_sim.errors import ParameterError
+from drillstring_common.errors import ParameterError
 from drillstring_sim.metrics import check_result
 from drillstring_sim.result import SimResult
 

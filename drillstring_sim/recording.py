@@ -23,13 +23,9 @@ from typing import IO, TYPE_CHECKING
 
 import numpy as np
 
-from drillstring_sim.bag.block_writer import BagBlockWriter
-from drillstring_sim.bag.writer import BagWriter
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.result import SimResult
-from drillstring_sim.ros import codec
-from drillstring_sim.timebase import s_to_ns, s_to_ns_array
-from drillstring_sim.topics import (
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros import codec
+from drillstring_common.ros.topics import (
     BIT_VELOCITY,
     DEFAULT_NAMESPACE,
     JOINT_STATES,
@@ -38,14 +34,18 @@ from drillstring_sim.topics import (
     TABLE_VELOCITY,
     WOB,
 )
+from drillstring_common.timebase import s_to_ns, s_to_ns_array
+from drillstring_sim.bag.block_writer import BagBlockWriter
+from drillstring_sim.bag.writer import BagWriter
+from drillstring_sim.result import SimResult
 
 if TYPE_CHECKING:
-    from drillstring_sim.ros import msgs
+    from drillstring_common.ros import msgs
 
 
 def joint_state(t_ns: int, names, position, velocity, effort) -> msgs.JointState:
     """A JointState stamped ``t_ns`` (sim time, ns), frame_id empty."""
-    from drillstring_sim.ros import msgs  # cyclonedds: not needed by write_result_bag
+    from drillstring_common.ros import msgs  # cyclonedds: not needed by write_result_bag
 
     return msgs.JointState(
         header=msgs.Header(stamp=msgs.stamp_from_ns(t_ns), frame_id=""),
@@ -86,7 +86,7 @@ def write_result_bag(
 ) -> int:
     """Write ``result`` as a bag; returns the number of messages written.
 
-    The samples are encoded ``block_rows`` at a time (:mod:`drillstring_sim.ros.codec`'s bulk
+    The samples are encoded ``block_rows`` at a time (:mod:`drillstring_common.ros.codec`'s bulk
     encoders) and written as whole blocks (:class:`~drillstring_sim.bag.block_writer.BagBlockWriter`):
     message for message the bag :func:`write_result_bag_per_message` writes, chunked by size.
     """
@@ -149,7 +149,7 @@ def write_result_bag_per_message(
     drive = result.table_torque if result.drive_torque is None else result.drive_torque
     n = len(result.disk_names)
     topics = {spec: spec.resolve(namespace) for spec in PLANT_OUTPUTS}
-    from drillstring_sim.ros import msgs
+    from drillstring_common.ros import msgs
 
     t_ns = [s_to_ns(t) for t in np.asarray(result.t, dtype=float)]
     f64 = msgs.Float64

@@ -29,19 +29,14 @@ from typing import Any
 
 import yaml
 
+from drillstring_common.checks import positive
+from drillstring_common.errors import ConfigError
+from drillstring_common.ros.params_file import ParamOverrides, load_params
+from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
 from drillstring_control.base import Controller
 from drillstring_control.config import controller_from_params
-from drillstring_sim.errors import ConfigError
-from drillstring_sim.physics._checks import positive
 from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
-from drillstring_sim.ros.params_file import ParamOverrides, load_params
-from drillstring_sim.topics import DEFAULT_NAMESPACE
 
-PLANT_NODE = "drillstring_plant"
-CONTROLLER_NODE = "drillstring_controller"
-#: The nodes whose parameters a scenario's params file gives (rcl's node matching).
-PLANT_FQN = f"{DEFAULT_NAMESPACE}/{PLANT_NODE}"
-CONTROLLER_FQN = f"{DEFAULT_NAMESPACE}/{CONTROLLER_NODE}"
 #: Parameters every ROS node has; not part of the plant's or the controller's configuration.
 GENERIC_PARAMETERS = frozenset({"use_sim_time"})
 CONTROL_MODES = ("continuous", "sampled")
@@ -139,7 +134,7 @@ def _check_schedule(raw: Any) -> tuple[tuple[float, float], ...]:
 
 def packaged_params() -> ParamOverrides:
     """The paper's parameters as a parsed parameter file (embedded defaults)."""
-    from drillstring_sim.ros.params_file import parse_params
+    from drillstring_common.ros.params_file import parse_params
 
     return parse_params(PAPER_PARAMS_YAML, "<embedded paper.yaml>")
 

@@ -18,14 +18,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from drillstring_control.base import Controller, Measurement
-from drillstring_sim.errors import ConfigError
+from drillstring_common.errors import ConfigError
+from drillstring_common.measurement import Measurement
+from drillstring_common.timebase import ns_to_s, ns_to_s_array, s_to_ns
+from drillstring_control.base import Controller
 from drillstring_sim.physics.model import bit_torque, bit_torques
 from drillstring_sim.physics.stepper import AffineTorque, GridSamples, TorqueInput
 from drillstring_sim.plant_core import PlantCore
 from drillstring_sim.result import SimResult
 from drillstring_sim.scenario import Scenario
-from drillstring_sim.timebase import ns_to_s, ns_to_s_array, s_to_ns
 
 
 def _grid(period_ns: int, end_ns: int) -> range:

@@ -44,8 +44,8 @@ needs_jazzy = [pytest.mark.jazzy,
 def new_domain() -> int:
     """The next domain id, one this process can run the project's transport on (a test module
     may hold a raw Cyclone domain of another configuration on some id: skip those)."""
-    from drillstring_sim.errors import TransportError
-    from drillstring_sim.ros.dds import config
+    from drillstring_common.errors import TransportError
+    from drillstring_common.ros.dds import config
 
     for _ in range(len(_IDS)):
         d = _IDS[_next[0] % len(_IDS)]

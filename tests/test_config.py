@@ -7,20 +7,13 @@ from pathlib import Path
 
 import pytest
 
+from drillstring_common.errors import ConfigError
+from drillstring_common.ros.params_file import load_params, parse_params
+from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
 from drillstring_control import PDController
 from drillstring_control.config import controller_from_params
-from drillstring_sim.errors import ConfigError
-from drillstring_sim.ros.params_file import load_params, parse_params
 from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
-from drillstring_sim.scenario import (
-    CONTROLLER_FQN,
-    PAPER_PARAMS_YAML,
-    PLANT_FQN,
-    PRESETS,
-    load_scenario,
-    node_values,
-    preset,
-)
+from drillstring_sim.scenario import PAPER_PARAMS_YAML, PRESETS, load_scenario, node_values, preset
 
 ROOT = Path(__file__).resolve().parents[1]
 

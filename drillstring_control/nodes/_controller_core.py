@@ -20,8 +20,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from drillstring_control.base import Controller, Measurement
-from drillstring_sim.timebase import ns_to_s, s_to_ns
+from drillstring_common.measurement import Measurement
+from drillstring_common.timebase import ns_to_s, s_to_ns
+from drillstring_control.base import Controller
 
 #: Labels of the ``controller/state`` entries, in order.
 STATE_FIELDS = ("stamp", "reference", "feedback", "error", "command", "enabled")

@@ -29,6 +29,12 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from drillstring_common.ros import topics
+from drillstring_common.ros.node_main import Stopper, ros_node, run_node, startup
+from drillstring_common.ros.parameters import LiveConfig
+from drillstring_common.ros.realtime import add_realtime_arguments
+from drillstring_common.ros.ros_args import parse_ros_args
+from drillstring_common.ros.topics import CONTROLLER_NODE
 from drillstring_control.base import CONTROLLERS
 from drillstring_control.config import (
     controller_from_params,
@@ -41,12 +47,6 @@ from drillstring_control.nodes._controller_core import (
     ControlOutput,
     measurement_from_joint_state,
 )
-from drillstring_sim import topics
-from drillstring_sim.nodes._node_main import Stopper, ros_node, run_node, startup
-from drillstring_sim.nodes._realtime import add_realtime_arguments
-from drillstring_sim.ros.parameters import LiveConfig
-from drillstring_sim.ros.ros_args import parse_ros_args
-from drillstring_sim.scenario import CONTROLLER_NODE
 
 PROG = "drillstring-controller"
 #: Longest wait for the plant's table_torque subscription before the first command (s).
@@ -71,7 +71,7 @@ class ControllerNode:
     """Wires a :class:`ControllerCore` to a transport node."""
 
     def __init__(self, core: ControllerCore, node: Any, log: logging.Logger) -> None:
-        from drillstring_sim.ros import msgs
+        from drillstring_common.ros import msgs
 
         self.msgs, self.core, self.node, self.log = msgs, core, node, log
         self.transport = node.transport

@@ -1,7 +1,7 @@
 """The one place the bag package turns CDR bytes into message objects.
 
 Kept to one function so it can be switched to the project's own decoder
-(``drillstring_sim.ros.msgs.decode``) later. It uses ``rosbags``' Jazzy type store, an encoder
+(``drillstring_common.ros.msgs.decode``) later. It uses ``rosbags``' Jazzy type store, an encoder
 independent of both the writer and the DDS transport. Decoded messages are ``rosbags``
 dataclasses: nested messages as attributes, numeric sequences as numpy arrays.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from drillstring_sim.errors import BagError, UnknownNameError
+from drillstring_common.errors import BagError, UnknownNameError
 
 
 @lru_cache(maxsize=1)

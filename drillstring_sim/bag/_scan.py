@@ -29,7 +29,7 @@ from mcap.records import Channel, Chunk, Header, Message, Schema
 from mcap.stream_reader import breakup_chunk
 from mcap.summary import Summary
 
-from drillstring_sim.errors import BagError
+from drillstring_common.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")

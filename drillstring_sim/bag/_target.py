@@ -13,7 +13,7 @@ import secrets
 from pathlib import Path
 from typing import IO
 
-from drillstring_sim.errors import BagError, ParameterError
+from drillstring_common.errors import BagError, ParameterError
 
 
 class BagTarget:

@@ -12,10 +12,10 @@ import re
 from collections.abc import Iterable, Mapping
 from typing import Protocol
 
+from drillstring_common.errors import BagError, ParameterError, UnknownNameError
+from drillstring_common.ros.qos import QosProfile
+from drillstring_common.ros.typesupport import msgdef, schema_name, type_hash
 from drillstring_sim.bag.qos_yaml import dump_offered_qos
-from drillstring_sim.errors import BagError, ParameterError, UnknownNameError
-from drillstring_sim.ros.qos import QosProfile
-from drillstring_sim.ros.typesupport import msgdef, schema_name, type_hash
 
 #: Fully qualified ROS 2 topic name: ``/token(/token)*``, tokens not starting with a digit.
 _TOPIC_RE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)+$")

@@ -2,7 +2,7 @@
 
 An offline run knows every sample up front. :class:`BagBlockWriter` takes them as rows, one row
 per sample time holding one fixed-size CDR payload per topic (e.g. the arrays of
-:class:`drillstring_sim.ros.codec.JointStateLayout`), frames the MCAP message records of a
+:class:`drillstring_common.ros.codec.JointStateLayout`), frames the MCAP message records of a
 whole block with numpy and hands them to :class:`~drillstring_sim.bag._chunks.ChunkedMcap`,
 which cuts chunks by the same size rule as ``mcap.writer.Writer``. Given the same topics and
 messages in the same order, the file is byte for byte the one :class:`BagWriter` writes with
@@ -26,8 +26,10 @@ from typing import IO, TYPE_CHECKING
 
 import numpy as np
 
-from drillstring_sim.bag._chunks import ChunkedMcap, fill_message_head, message_dtype
+from drillstring_common.errors import BagError, ParameterError
+from drillstring_common.ros.qos import QosProfile
 from drillstring_sim.bag import rosbag2_metadata
+from drillstring_sim.bag._chunks import ChunkedMcap, fill_message_head, message_dtype
 from drillstring_sim.bag._target import BagTarget
 from drillstring_sim.bag._topics import TopicTable, topic_entry
 from drillstring_sim.bag.writer import (
@@ -37,8 +39,6 @@ from drillstring_sim.bag.writer import (
     _uint,
     check_chunking,
 )
-from drillstring_sim.errors import BagError, ParameterError
-from drillstring_sim.ros.qos import QosProfile
 
 if TYPE_CHECKING:  # typing.Self is 3.11+; annotations are strings at runtime
     from typing_extensions import Self
@@ -75,8 +75,8 @@ class BagBlockWriter:
     --------
     >>> import io
     >>> import numpy as np
-    >>> from drillstring_sim.ros import codec
-    >>> from drillstring_sim.ros.qos import DEFAULT
+    >>> from drillstring_common.ros import codec
+    >>> from drillstring_common.ros.qos import DEFAULT
     >>> buf = io.BytesIO()
     >>> t_ns = np.arange(3) * 10_000_000  # three samples at 100 Hz
     >>> with BagBlockWriter(buf) as bag:

@@ -26,14 +26,13 @@ both when it re-creates publishers (``adapt_offer_to_recorded_offers`` resets th
 from __future__ import annotations
 
 import math
-
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import yaml
 
-from drillstring_sim.errors import BagError
-from drillstring_sim.ros.qos import QosProfile
+from drillstring_common.errors import BagError
+from drillstring_common.ros.qos import QosProfile
 
 #: ``RMW_DURATION_INFINITE`` as ``(sec, nsec)``.
 INFINITE: tuple[int, int] = (9223372036, 854775807)

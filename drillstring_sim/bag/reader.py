@@ -26,6 +26,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import CRCValidationError
 
+from drillstring_common.errors import BagError
 from drillstring_sim.bag._scan import (
     Layout,
     ScanCounts,
@@ -38,7 +39,6 @@ from drillstring_sim.bag._scan import (
 )
 from drillstring_sim.bag.qos_yaml import OfferedQos, parse_offered_qos
 from drillstring_sim.bag.writer import BagWriter, Compression
-from drillstring_sim.errors import BagError
 
 
 class BagRecoveryWarning(UserWarning):

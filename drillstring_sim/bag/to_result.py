@@ -15,11 +15,11 @@ import re
 
 import numpy as np
 
+from drillstring_common.errors import BagError, ParameterError
+from drillstring_common.timebase import ns_to_s_array
 from drillstring_sim.bag._decode import decode, stamp_ns
 from drillstring_sim.bag.reader import open_bag, read_bag
-from drillstring_sim.errors import BagError, ParameterError
 from drillstring_sim.result import SLIP_NEG, SLIP_POS, STICK, SimResult
-from drillstring_sim.timebase import ns_to_s_array
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT64 = "std_msgs/msg/Float64"

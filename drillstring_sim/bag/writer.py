@@ -39,11 +39,11 @@ from typing import IO, TYPE_CHECKING, Literal
 
 from mcap.writer import CompressionType, IndexType, Writer
 
+from drillstring_common.errors import BagError, ParameterError
+from drillstring_common.ros.qos import QosProfile
 from drillstring_sim.bag import rosbag2_metadata
 from drillstring_sim.bag._target import BagTarget
 from drillstring_sim.bag._topics import TopicTable, topic_entry
-from drillstring_sim.errors import BagError, ParameterError
-from drillstring_sim.ros.qos import QosProfile
 
 if TYPE_CHECKING:  # typing.Self is 3.11+; annotations are strings at runtime
     from typing_extensions import Self
@@ -110,7 +110,7 @@ class BagWriter:
     Examples
     --------
     >>> import io, struct
-    >>> from drillstring_sim.ros.qos import LATCHED
+    >>> from drillstring_common.ros.qos import LATCHED
     >>> buf = io.BytesIO()
     >>> with BagWriter(buf) as bag:
     ...     _ = bag.add_topic("/drillstring/wob", "std_msgs/msg/Float64", LATCHED)

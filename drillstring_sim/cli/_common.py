@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from drillstring_sim.errors import DrillStringError
+from drillstring_common.errors import DrillStringError
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -19,16 +19,16 @@ def run_main(
 
     ``ros_args`` (the node's name) makes a node without parameters of its own take
     ``--ros-args`` (rcl's rules): ``args.ros_args`` carries the parsed
-    :class:`~drillstring_sim.ros.ros_args.RosArgs`, whose parameter overrides may name
+    :class:`~drillstring_common.ros.ros_args.RosArgs`, whose parameter overrides may name
     ``use_sim_time`` only (checked first, so a typo is the error reported).
     """
     argv = sys.argv[1:] if argv is None else list(argv)
     ra = None
     if ros_args is not None:
-        from drillstring_sim.ros.names import fully_qualified_node_name
-        from drillstring_sim.ros.parameter_services import split_overrides
-        from drillstring_sim.ros.parameters import USE_SIM_TIME
-        from drillstring_sim.ros.ros_args import parse_ros_args
+        from drillstring_common.ros.names import fully_qualified_node_name
+        from drillstring_common.ros.parameter_services import split_overrides
+        from drillstring_common.ros.parameters import USE_SIM_TIME
+        from drillstring_common.ros.ros_args import parse_ros_args
 
         try:
             ra = parse_ros_args(argv)

@@ -49,8 +49,8 @@ def _scenario(name: str, law: str):
 def _run(args: argparse.Namespace) -> int:
     from matplotlib.figure import Figure
 
+    from drillstring_common.errors import ConfigError
     from drillstring_sim import metrics
-    from drillstring_sim.errors import ConfigError
     from drillstring_sim.simulate import simulate
 
     laws = [s.strip() for s in args.controllers.split(",") if s.strip()]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from drillstring_sim.errors import ConfigError
+from drillstring_common.errors import ConfigError
 
 
 def run_chunks(sc, chunks, scheduler: str | None):

@@ -22,13 +22,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from drillstring_common.errors import ConfigError, IntegrationError
+from drillstring_common.measurement import Measurement
+from drillstring_common.timebase import ns_to_s, ns_to_s_array, s_to_ns
 from drillstring_control.actuator import Actuated
-from drillstring_control.base import Controller, Measurement
-from drillstring_sim.errors import ConfigError, IntegrationError
+from drillstring_control.base import Controller
 from drillstring_sim.physics.model import STICK, classify_mode
 from drillstring_sim.physics.stepper import HybridStepper, held
 from drillstring_sim.scenario import PRESETS, Scenario, scenario_from_mapping
-from drillstring_sim.timebase import ns_to_s, ns_to_s_array, s_to_ns
 
 #: Trailing windows of the map's figures, s (metrics' defaults).
 SEVERITY_WINDOW_S = 20.0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drillstring_sim.errors import ConfigError
+from drillstring_common.errors import ConfigError
 
 _UNITS = {"kn": 1e3, "n": 1.0, "mn": 1e6, "": 1.0, "rad/s": 1.0}
 

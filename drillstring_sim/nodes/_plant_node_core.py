@@ -21,9 +21,9 @@ import logging
 import math
 from dataclasses import dataclass
 
+from drillstring_common.timebase import ns_to_s, s_to_ns
 from drillstring_sim.plant_config import PlantConfig
 from drillstring_sim.plant_core import PlantCore, PlantSample
-from drillstring_sim.timebase import ns_to_s, s_to_ns
 
 #: DiagnosticStatus levels (diagnostic_msgs), repeated here so the core needs no msgs import.
 OK, WARN, ERROR = 0, 1, 2

@@ -25,15 +25,14 @@ from typing import Any
 import numpy as np
 import yaml
 
+from drillstring_common.errors import ConfigError
+from drillstring_common.ros.topics import CONTROLLER_NODE, DEFAULT_NAMESPACE, PLANT_NODE
+from drillstring_common.timebase import ns_to_s_array, s_to_ns
 from drillstring_control.base import Controller
 from drillstring_control.constant import ConstantTorque
 from drillstring_control.pd import PDController
-from drillstring_sim.errors import ConfigError
-from drillstring_sim.plant_config import plant_params
 from drillstring_sim.result import SLIP_NEG, SLIP_POS, STICK, SimResult
-from drillstring_sim.scenario import CONTROLLER_NODE, PLANT_NODE, Scenario
-from drillstring_sim.topics import DEFAULT_NAMESPACE
-from drillstring_sim.timebase import ns_to_s_array, s_to_ns
+from drillstring_sim.scenario import Scenario
 
 
 def controller_params(ctrl: Controller, *, t_on: float | None = None) -> dict[str, Any]:

@@ -13,7 +13,7 @@ import threading
 import time
 from typing import Any
 
-from drillstring_sim.errors import DrillStringError
+from drillstring_common.errors import DrillStringError
 
 RECORDER_MODULE = "drillstring_sim.nodes.recorder"
 #: Grace period for a node to exit after SIGTERM/SIGINT (s).

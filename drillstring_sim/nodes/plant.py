@@ -26,28 +26,28 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from drillstring_sim import topics
-from drillstring_sim.nodes._clock import TIME_MODES, PacedClock, check_rate
-from drillstring_sim.nodes._latency import LatencyHistogram
-from drillstring_sim.nodes._node_main import (
+from drillstring_common.ros import topics
+from drillstring_common.ros.clock import TIME_MODES, PacedClock, check_rate
+from drillstring_common.ros.latency import LatencyHistogram
+from drillstring_common.ros.node_main import (
     StartupError,
     Stopper,
     ros_node,
     run_node,
     startup,
 )
+from drillstring_common.ros.parameters import LiveConfig
+from drillstring_common.ros.realtime import add_realtime_arguments
+from drillstring_common.ros.ros_args import parse_ros_args
+from drillstring_common.ros.topics import PLANT_NODE
+from drillstring_common.timebase import s_to_ns
 from drillstring_sim.nodes._plant_node_core import PlantNodeCore
-from drillstring_sim.nodes._realtime import add_realtime_arguments
 from drillstring_sim.plant_config import (
     PlantConfig,
     plant_config_from_params,
     plant_parameter_specs,
 )
 from drillstring_sim.recording import efforts, joint_state
-from drillstring_sim.ros.parameters import LiveConfig
-from drillstring_sim.ros.ros_args import parse_ros_args
-from drillstring_sim.scenario import PLANT_NODE
-from drillstring_sim.timebase import s_to_ns
 
 PROG = "drillstring-plant"
 #: Wait after every expected subscriber matched before the first sample: a sample written the
@@ -89,7 +89,7 @@ class PlantNode:
 
     def __init__(self, core: PlantNodeCore, node: Any, args: argparse.Namespace,
                  stopper: Stopper, log: logging.Logger) -> None:
-        from drillstring_sim.ros import msgs
+        from drillstring_common.ros import msgs
 
         self.msgs = msgs
         self.core, self.node, self.args, self.stopper, self.log = core, node, args, stopper, log

@@ -1,7 +1,7 @@
 """drillstring-record: record the rig's topics from DDS into a rosbag2-compatible MCAP file.
 
 Node ``drillstring_recorder``. By default it records every rig topic under NAMESPACE
-(the table in drillstring_sim.topics) plus /clock and /diagnostics; TOPIC arguments pick a
+(the table in drillstring_common.ros.topics) plus /clock and /diagnostics; TOPIC arguments pick a
 subset (relative names resolve under NAMESPACE). Payloads are stored as the CDR bytes
 received from DDS, padding included (the dds backend's raw subscriptions); a backend
 without raw samples (rclpy) gets the decoded sample re-encoded with msgs.encode, which is
@@ -56,11 +56,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from drillstring_common.errors import BagError, ParameterError, UnknownNameError
+from drillstring_common.ros.qos import QosProfile
+from drillstring_common.ros.topics import ALL_TOPICS, CLOCK_TOPIC, DEFAULT_NAMESPACE, TopicSpec
+from drillstring_common.timebase import stamp_to_ns
 from drillstring_sim.cli._common import run_main
-from drillstring_sim.errors import BagError, ParameterError, UnknownNameError
-from drillstring_sim.ros.qos import QosProfile
-from drillstring_sim.timebase import stamp_to_ns
-from drillstring_sim.topics import ALL_TOPICS, CLOCK_TOPIC, DEFAULT_NAMESPACE, TopicSpec
 
 PROG = "drillstring-record"
 NODE_NAME = "drillstring_recorder"
@@ -256,7 +256,7 @@ def _subscribe(
         return node.create_adaptive_subscription(
             topic, type_name, lambda s: on_raw(topic, s.data, s.source_timestamp_ns), raw=True
         )
-    from drillstring_sim.ros.msgs import encode
+    from drillstring_common.ros.msgs import encode
 
     return node.create_subscription(
         topic, type_name, qos, lambda m: on_raw(topic, encode(m), time.time_ns())
@@ -370,7 +370,7 @@ def resolve_topics(namespace: str, topics: Sequence[str] | None) -> list[tuple[s
     ParameterError
         If a name is not one of the rig's topics under ``namespace``.
     """
-    from drillstring_sim.ros import names
+    from drillstring_common.ros import names
 
     ns = names.normalize_namespace(namespace)
     table = {spec.resolve(ns): spec for spec in ALL_TOPICS}
@@ -417,12 +417,12 @@ def _err(msg: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Record until SIGINT/SIGTERM (or ``--duration``); returns the exit status."""
+    from drillstring_common.ros.transport import create_transport
     from drillstring_sim.bag.writer import BagWriter
-    from drillstring_sim.ros.transport import create_transport
 
     if args.clock_wait < 0 or args.flush_interval <= 0:
         raise ParameterError("--clock-wait must be >= 0 s and --flush-interval > 0 s")
-    from drillstring_sim.ros.ros_args import RosArgs
+    from drillstring_common.ros.ros_args import RosArgs
 
     ra = getattr(args, "ros_args", None) or RosArgs()
     namespace = args.namespace or ra.namespace(DEFAULT_NAMESPACE, NODE_NAME)

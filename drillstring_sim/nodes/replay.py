@@ -33,11 +33,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from drillstring_common.errors import DrillStringError, ParameterError, UnknownNameError
+from drillstring_common.ros.qos import QosProfile
+from drillstring_common.ros.topics import CLOCK_TOPIC
+from drillstring_common.timebase import NS_PER_S, s_to_ns
 from drillstring_sim.cli._common import run_main
-from drillstring_sim.errors import DrillStringError, ParameterError, UnknownNameError
-from drillstring_sim.ros.qos import QosProfile
-from drillstring_sim.timebase import NS_PER_S, s_to_ns
-from drillstring_sim.topics import CLOCK_TOPIC
 
 PROG = "drillstring-replay"
 NODE_NAME = "drillstring_replay"
@@ -48,9 +48,9 @@ SLEEP_SLICE_S = 0.05
 
 def merge_offers(offers: Sequence[Any]) -> QosProfile:
     """One publisher profile for a topic recorded with these offered profiles (``OfferedQos``):
-    rosbag2's ``adapt_offer_to_recorded_offers``, :func:`drillstring_sim.ros.qos.adapt_to_offers`
+    rosbag2's ``adapt_offer_to_recorded_offers``, :func:`drillstring_common.ros.qos.adapt_to_offers`
     (reliable only if every offer was, transient_local only if every offer was)."""
-    from drillstring_sim.ros.qos import adapt_to_offers
+    from drillstring_common.ros.qos import adapt_to_offers
 
     return adapt_to_offers([o.to_profile() for o in offers])
 
@@ -210,7 +210,7 @@ class Player:
         """
         stats = self.stats
         clock_pub = self._clock_pub
-        from drillstring_sim.ros import msgs
+        from drillstring_common.ros import msgs
 
         while not stopped():
             t0: float | None = None
@@ -256,7 +256,7 @@ def _sender(pub: Any) -> Any:
     """Send recorded bytes: raw if the transport can, else decode and publish."""
     if hasattr(pub, "publish_raw"):
         return pub.publish_raw
-    from drillstring_sim.ros import msgs
+    from drillstring_common.ros import msgs
 
     type_name = pub.type_name
     return lambda data: pub.publish(msgs.decode(type_name, data))
@@ -306,7 +306,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 def run(args: argparse.Namespace) -> int:
     """Play the bag; returns the exit status."""
-    from drillstring_sim.ros.transport import create_transport
+    from drillstring_common.ros.transport import create_transport
 
     if not (math.isfinite(args.rate) and args.rate > 0):
         raise ParameterError(f"--rate {args.rate!r}: must be a finite number > 0")
@@ -321,7 +321,7 @@ def run(args: argparse.Namespace) -> int:
         nonlocal stop
         stop = True
 
-    from drillstring_sim.ros.ros_args import RosArgs
+    from drillstring_common.ros.ros_args import RosArgs
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     transport = create_transport(args.backend, args=getattr(args, "ros_args", None) or RosArgs())

@@ -33,9 +33,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from drillstring_sim import topics
-from drillstring_sim.nodes._clock import TIME_MODES, check_rate
-from drillstring_sim.nodes._node_main import (
+from drillstring_common.ros import topics
+from drillstring_common.ros.clock import TIME_MODES, check_rate
+from drillstring_common.ros.node_main import (
     EXIT_FAILED,
     StartupError,
     Stopper,
@@ -43,6 +43,8 @@ from drillstring_sim.nodes._node_main import (
     run_node,
     startup,
 )
+from drillstring_common.ros.ros_args import RosArgs, parse_ros_args
+from drillstring_common.timebase import s_to_ns
 from drillstring_sim.nodes._rig_core import (
     EventSchedule,
     LiveResult,
@@ -51,9 +53,7 @@ from drillstring_sim.nodes._rig_core import (
 )
 from drillstring_sim.nodes._rig_procs import Procs
 from drillstring_sim.plant_config import plant_params
-from drillstring_sim.ros.ros_args import RosArgs, parse_ros_args
 from drillstring_sim.scenario import Scenario, load_scenario
-from drillstring_sim.timebase import s_to_ns
 
 PROG = "drillstring-rig"
 NODE = "drillstring_rig"
@@ -122,7 +122,7 @@ class Launcher:
     """The launcher's node: plays events, acks lockstep samples, collects what it receives."""
 
     def __init__(self, sc: Scenario, node: Any, lockstep: bool, log: logging.Logger) -> None:
-        from drillstring_sim.ros import msgs
+        from drillstring_common.ros import msgs
 
         self.msgs, self.node, self.lockstep, self.log = msgs, node, lockstep, log
         self.schedule = EventSchedule(sc, s_to_ns(sc.plant.publish_period))

@@ -16,8 +16,8 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
-from drillstring_sim import topics
-from drillstring_sim.nodes._node_main import (
+from drillstring_common.ros import topics
+from drillstring_common.ros.node_main import (
     EXIT_FAILED,
     StartupError,
     Stopper,
@@ -25,7 +25,7 @@ from drillstring_sim.nodes._node_main import (
     run_node,
     startup,
 )
-from drillstring_sim.ros.ros_args import parse_ros_args
+from drillstring_common.ros.ros_args import parse_ros_args
 
 PROG = "drillstring-wob"
 NODE = "drillstring_wob"
@@ -112,7 +112,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     if not (math.isfinite(args.timeout) and args.timeout > 0):
         raise StartupError(f"--timeout {args.timeout!r}: must be a finite number > 0")
     namespace = args.namespace or topics.DEFAULT_NAMESPACE
-    from drillstring_sim.ros import msgs
+    from drillstring_common.ros import msgs
 
     with ros_node(args, ra, stopper, NODE, namespace) as node:
         startup(lambda: node.declare_parameters([]))

@@ -11,17 +11,14 @@ from drillstring_sim.physics.params import (
     paper_chain,
     paper_friction,
 )
-from drillstring_sim.physics.torque import AffineTorque, held
 
 __all__ = [
     "FRICTION_LAWS",
     "PAPER_DISK_NAMES",
-    "AffineTorque",
     "ChainParams",
     "DrillStringModel",
     "FrictionParams",
     "get_friction_law",
-    "held",
     "paper_chain",
     "paper_friction",
     "rhs",

@@ -20,9 +20,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from drillstring_common.torque import AffineTorque
 from drillstring_sim.physics import _expo
 from drillstring_sim.physics.model import SLIP_NEG, SLIP_POS, STICK
-from drillstring_sim.physics.torque import AffineTorque
 
 if TYPE_CHECKING:
     from drillstring_sim.physics.stepper import HybridStepper, Span

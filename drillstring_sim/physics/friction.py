@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drillstring_sim.errors import ParameterError, UnknownNameError
-from drillstring_sim.physics._checks import non_negative, positive
+from drillstring_common.checks import non_negative, positive
+from drillstring_common.errors import ParameterError, UnknownNameError
 
 
 @dataclass(frozen=True)

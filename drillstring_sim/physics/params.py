@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import non_negative, positive
+from drillstring_common.checks import non_negative, positive
+from drillstring_common.errors import ParameterError
 
 #: Joint names the rig publishes, table first, bit last.
 PAPER_DISK_NAMES = ("rotary_table", "drill_pipe", "drill_collar", "bit")

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from drillstring_sim.errors import IntegrationError
+from drillstring_common.errors import IntegrationError
 from drillstring_sim.physics.model import (
     SLIP_NEG,
     SLIP_POS,
@@ -168,8 +168,8 @@ def reference_run(
     t : (n,) array, s      the publish grid
     x : (n, 2N) array      states there
     """
-    from drillstring_control.base import Measurement
-    from drillstring_sim.timebase import ns_to_s, ns_to_s_array, s_to_ns
+    from drillstring_common.measurement import Measurement
+    from drillstring_common.timebase import ns_to_s, ns_to_s_array, s_to_ns
 
     sc = scenario
     model = sc.plant.model()

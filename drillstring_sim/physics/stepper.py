@@ -24,7 +24,7 @@ integrates the chain's linear dynamics exactly and collocates the one scalar fri
 term, over steps of many base steps ``max_step`` chosen by an error estimate; events are
 detected on the same base grid as the fixed-step methods and the base step that holds one
 is taken by ``rk4`` with the location above. ``expo`` needs the torque input's affine form
-(:class:`~drillstring_sim.physics.torque.AffineTorque`); any other input, or a friction law
+(:class:`~drillstring_common.torque.AffineTorque`); any other input, or a friction law
 it cannot split, is integrated by ``rk4`` steps instead (``n_fallback`` counts them).
 """
 
@@ -36,7 +36,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drillstring_sim.errors import IntegrationError, ParameterError, UnknownNameError
+from drillstring_common.errors import IntegrationError, ParameterError, UnknownNameError
+from drillstring_common.torque import AffineTorque, TorqueInput, held
 from drillstring_sim.physics import _expo, _expo_run
 from drillstring_sim.physics._rk import METHODS as RK_METHODS
 from drillstring_sim.physics._rk import rk4
@@ -49,7 +50,6 @@ from drillstring_sim.physics.model import (
     reaction_torque,
     rhs,
 )
-from drillstring_sim.physics.torque import AffineTorque, TorqueInput, held
 
 __all__ = [
     "DEFAULT_METHOD",

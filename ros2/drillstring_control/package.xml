@@ -12,22 +12,9 @@
   <maintainer email="maintainers@users.noreply.drillstringrig.example">drillstring-rig maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- The import package uses drillstring_sim (errors, argument checks, the ROS transport). -->
-  <exec_depend>drillstring_sim</exec_depend>
-
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <!-- the rclpy backend finds message classes by type name -->
-  <exec_depend>rosidl_runtime_py</exec_depend>
-
+  <!-- errors, checks, measurement and torque types, the ROS plumbing of the node -->
+  <exec_depend>drillstring_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <!-- PyPI-only dependencies come in through drillstring_sim; see its package.xml. -->
 
   <test_depend>python3-pytest</test_depend>
 

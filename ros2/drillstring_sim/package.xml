@@ -12,17 +12,10 @@
   <maintainer email="maintainers@users.noreply.drillstringrig.example">drillstring-rig maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- Message packages whose types the nodes publish and subscribe. -->
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <!-- parameter services and events, /rosout records -->
-  <exec_depend>rcl_interfaces</exec_depend>
-  <!-- the rclpy backend finds message classes by type name -->
-  <exec_depend>rosidl_runtime_py</exec_depend>
+  <!-- the shared layer (ROS plumbing included) and the control laws the simulator and the
+       launcher run (launch/rig.launch.py starts drillstring_control's controller) -->
+  <exec_depend>drillstring_common</exec_depend>
+  <exec_depend>drillstring_control</exec_depend>
   <!-- launch/rig.launch.py -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

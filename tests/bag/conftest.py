@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
+from drillstring_common.ros.qos import CLOCK, LATCHED, SENSOR_DATA
 from drillstring_sim.bag.writer import BagWriter
-from drillstring_sim.ros.qos import CLOCK, LATCHED, SENSOR_DATA
 
 JOINTS = ("rotary_table", "drill_pipe", "drill_collar", "bit")
 JS = "sensor_msgs/msg/JointState"

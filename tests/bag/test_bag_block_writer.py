@@ -19,11 +19,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mcap.reader import NonSeekingReader, make_reader
 
+from drillstring_common.errors import BagError, ParameterError, UnknownNameError
+from drillstring_common.ros import codec
+from drillstring_common.ros.qos import DEFAULT, LATCHED, SENSOR_DATA
 from drillstring_sim.bag.block_writer import BagBlockWriter
 from drillstring_sim.bag.writer import BagWriter
-from drillstring_sim.errors import BagError, ParameterError, UnknownNameError
-from drillstring_sim.ros import codec
-from drillstring_sim.ros.qos import DEFAULT, LATCHED, SENSOR_DATA
 
 F64 = "std_msgs/msg/Float64"
 JS = "sensor_msgs/msg/JointState"

@@ -7,8 +7,8 @@ import os
 
 import pytest
 
+from drillstring_common.errors import BagError
 from drillstring_sim.bag.export import csv_name, export_csv
-from drillstring_sim.errors import BagError
 
 JOINTS = ("rotary_table", "drill_pipe", "drill_collar", "bit")
 

@@ -8,6 +8,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from rosbags.rosbag2.metadata import parse_qos as rosbags_parse_qos
 
+from drillstring_common.errors import BagError
+from drillstring_common.ros import qos as rig_qos
+from drillstring_common.ros.qos import QosProfile
 from drillstring_sim.bag.qos_yaml import (
     INFINITE,
     UNSPECIFIED,
@@ -16,9 +19,6 @@ from drillstring_sim.bag.qos_yaml import (
     parse_offered_qos,
     profiles_from_yaml,
 )
-from drillstring_sim.errors import BagError
-from drillstring_sim.ros import qos as rig_qos
-from drillstring_sim.ros.qos import QosProfile
 
 # The channel-metadata value from ros2/rosbag2 PR #1476 (which introduced the string form for
 # metadata version 9, i.e. Jazzy), quoted in that thread from the temporary file of the

@@ -11,10 +11,10 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
+from drillstring_common.errors import BagError
+from drillstring_common.ros.qos import DEFAULT, LATCHED, SENSOR_DATA
 from drillstring_sim.bag.reader import open_bag, read_bag
 from drillstring_sim.bag.writer import BagWriter
-from drillstring_sim.errors import BagError
-from drillstring_sim.ros.qos import DEFAULT, LATCHED, SENSOR_DATA
 
 JS_TOPIC, WOB_TOPIC = "/drillstring/joint_states", "/drillstring/wob"
 

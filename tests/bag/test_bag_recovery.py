@@ -18,8 +18,8 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
 import drillstring_sim.bag
+from drillstring_common.errors import BagError
 from drillstring_sim.bag.reader import BagRecoveryWarning, open_bag, read_bag, repair
-from drillstring_sim.errors import BagError
 
 REPO = Path(drillstring_sim.bag.__file__).resolve().parents[2]
 
@@ -187,7 +187,7 @@ def test_sigkill_leaves_readable_file(tmp_path):
         f"""
         import struct, sys, time
         from drillstring_sim.bag.writer import BagWriter
-        from drillstring_sim.ros.qos import LATCHED
+        from drillstring_common.ros.qos import LATCHED
         bag = BagWriter({str(path)!r}, atomic=False, flush_interval_s=0)
         bag.add_topic("/drillstring/wob", "std_msgs/msg/Float64", LATCHED)
         for i in range(25):

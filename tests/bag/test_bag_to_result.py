@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from drillstring_common.errors import BagError, ParameterError
+from drillstring_common.ros.qos import LATCHED, SENSOR_DATA
 from drillstring_sim.bag.reader import BagRecoveryWarning
 from drillstring_sim.bag.to_result import result_from_bag
 from drillstring_sim.bag.writer import BagWriter
-from drillstring_sim.errors import BagError, ParameterError
 from drillstring_sim.result import SLIP_NEG, SLIP_POS, STICK
-from drillstring_sim.ros.qos import LATCHED, SENSOR_DATA
 
 JS, F64 = "sensor_msgs/msg/JointState", "std_msgs/msg/Float64"
 MS = 1_000_000
@@ -100,7 +100,7 @@ def test_bad_namespace(sample_bag, ns):
 
 
 def test_wob_without_wob_messages_from_diagnostics_or_the_default(tmp_path, cdr):
-    from drillstring_sim.ros import msgs, qos
+    from drillstring_common.ros import msgs, qos
 
     path = tmp_path / "nowob.mcap"
     _bag(path, cdr, [1, 2], [1.0, 1.0], wob=[])

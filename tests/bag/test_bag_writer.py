@@ -9,11 +9,11 @@ import stat
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 
+from drillstring_common.errors import BagError, ParameterError, UnknownNameError
+from drillstring_common.ros import typesupport
+from drillstring_common.ros.qos import DEFAULT, LATCHED, SENSOR_DATA
 from drillstring_sim.bag.qos_yaml import profiles_from_yaml
 from drillstring_sim.bag.writer import BagWriter
-from drillstring_sim.errors import BagError, ParameterError, UnknownNameError
-from drillstring_sim.ros import typesupport
-from drillstring_sim.ros.qos import DEFAULT, LATCHED, SENSOR_DATA
 
 F64 = "std_msgs/msg/Float64"
 JS = "sensor_msgs/msg/JointState"

@@ -6,9 +6,10 @@ import math
 
 import pytest
 
-from drillstring_control import ConstantTorque, Measurement, PDController, PDGains
+from drillstring_common.errors import ParameterError, UnknownNameError
+from drillstring_common.measurement import Measurement
+from drillstring_control import ConstantTorque, PDController, PDGains
 from drillstring_control.base import get_controller_class
-from drillstring_sim.errors import ParameterError, UnknownNameError
 
 
 def test_pd_law_by_hand():

@@ -7,16 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from drillstring_control import Measurement
+from drillstring_common.errors import ConfigError, ParameterError
+from drillstring_common.measurement import Measurement, SurfaceMeasurement
 from drillstring_control.actuator import Actuated
-from drillstring_control.base import SurfaceMeasurement
 from drillstring_control.config import controller_from_params
 from drillstring_control.pd import PDGains
 from drillstring_control.pid import PIDController
 from drillstring_control.softspeed import SoftSpeedController
 from drillstring_control.tuning import pipe_impedance, stick_slip_frequency
 from drillstring_control.ztorque import ZTorqueController
-from drillstring_sim.errors import ConfigError, ParameterError
 from drillstring_sim.scenario import PRESETS, scenario_from_mapping
 from drillstring_sim.simulate import simulate
 

@@ -9,7 +9,7 @@ import jazzy_env
 import pytest
 from node_procs import NodeProc
 
-from drillstring_sim.ros.transport import create_transport
+from drillstring_common.ros.transport import create_transport
 
 PAPER = str(jazzy_env.ROOT / "config" / "paper.yaml")
 

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from node_procs import node_env
 
+from drillstring_common.ros import msgs
 from drillstring_sim.bag.reader import open_bag, read_bag
-from drillstring_sim.ros import msgs
 
 pytestmark = [*jazzy_env.needs_jazzy, pytest.mark.timeout(240)]
 ROOT = jazzy_env.ROOT
@@ -73,9 +73,9 @@ def test_ros2_bag_info_reads_every_kind_of_bag_we_write(domain, tmp_path, procs)
 
 def test_ros2_bag_play_into_a_fresh_controller_reproduces_the_commands(domain, tmp_path, procs,
                                                                       watch):
+    from drillstring_common.ros import qos
     from drillstring_sim.nodes._rig_core import controller_params, write_params_file
     from drillstring_sim.plant_config import plant_params
-    from drillstring_sim.ros import qos
     from drillstring_sim.scenario import load_scenario
 
     bag = tmp_path / "sim.mcap"

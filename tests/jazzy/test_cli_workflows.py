@@ -15,8 +15,7 @@ import jazzy_env
 import pytest
 import yaml
 
-from drillstring_sim import topics
-from drillstring_sim.ros import qos
+from drillstring_common.ros import qos, topics
 
 pytestmark = jazzy_env.needs_jazzy
 PLANT = "/drillstring/drillstring_plant"
@@ -62,7 +61,7 @@ def test_graph_node_list_info_topics_and_types(domain, start_rig):
         assert f"{spec.resolve()} [{spec.type_name}]" in listed, listed
     verbose = ros2(domain, "topic", "info", "-v", "/drillstring/bit_velocity", "--no-daemon",
                    "--spin-time", "2").stdout
-    from drillstring_sim.ros.typesupport import type_hash
+    from drillstring_common.ros.typesupport import type_hash
     assert f"Topic type hash: {type_hash('std_msgs/msg/Float64')}" in verbose
     assert "Node name: drillstring_plant" in verbose and "Reliability: RELIABLE" in verbose
 

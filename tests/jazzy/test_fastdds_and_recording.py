@@ -14,9 +14,8 @@ import signal
 
 import jazzy_env
 
-from drillstring_sim import topics
+from drillstring_common.ros import msgs, qos, topics
 from drillstring_sim.bag.reader import read_bag
-from drillstring_sim.ros import msgs, qos
 
 pytestmark = jazzy_env.needs_jazzy
 FAST = "rmw_fastrtps_cpp"

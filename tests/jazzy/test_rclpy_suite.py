@@ -15,7 +15,7 @@ import sys
 import jazzy_env
 import pytest
 
-from drillstring_sim.ros.transport import rclpy_available
+from drillstring_common.ros.transport import rclpy_available
 
 pytestmark = [*jazzy_env.needs_jazzy, pytest.mark.timeout(600)]
 SUITES = ["tests/ros/test_rclpy_backend.py", "tests/nodes/test_nodes_rclpy.py",

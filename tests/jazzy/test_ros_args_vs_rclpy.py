@@ -14,9 +14,9 @@ import subprocess
 import jazzy_env
 import pytest
 
-from drillstring_sim.errors import ConfigError
-from drillstring_sim.ros import names
-from drillstring_sim.ros.ros_args import parse_ros_args
+from drillstring_common.errors import ConfigError
+from drillstring_common.ros import names
+from drillstring_common.ros.ros_args import parse_ros_args
 
 pytestmark = jazzy_env.needs_jazzy
 

@@ -12,7 +12,7 @@ import time
 import jazzy_env
 import pytest
 
-from drillstring_sim.ros import msgs, qos
+from drillstring_common.ros import msgs, qos
 
 pytestmark = [*jazzy_env.needs_jazzy, pytest.mark.timeout(120)]
 PAPER = str(jazzy_env.ROOT / "config" / "paper.yaml")

@@ -3,7 +3,7 @@
 A native rclpy node publishes each of the rig's message types; its parameter services,
 ``/rosout``, ``/parameter_events`` and ``ros_discovery_info`` endpoints come with it. Their
 ``typehash=`` USER_DATA, read through DDS discovery in this process, must equal
-:func:`drillstring_sim.ros.typesupport.type_hash` for every type in ``RIG_TYPES``.
+:func:`drillstring_common.ros.typesupport.type_hash` for every type in ``RIG_TYPES``.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from cyclonedds.builtin import (
 from cyclonedds.core import Policy
 from cyclonedds.domain import DomainParticipant
 
-from drillstring_sim.ros import typesupport
-from drillstring_sim.ros.dds import config
+from drillstring_common.ros import typesupport
+from drillstring_common.ros.dds import config
 
 pytestmark = jazzy_env.needs_jazzy
 

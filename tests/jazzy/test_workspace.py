@@ -21,7 +21,7 @@ from pathlib import Path
 import jazzy_env
 import pytest
 
-from drillstring_sim.ros import qos
+from drillstring_common.ros import qos
 
 pytestmark = [*jazzy_env.needs_jazzy, pytest.mark.timeout(400)]
 DEBIAN_PYTHON = "/usr/bin/python3"

@@ -7,8 +7,8 @@ import csv
 import numpy as np
 import pytest
 
+from drillstring_common.errors import ConfigError
 from drillstring_sim import metrics
-from drillstring_sim.errors import ConfigError
 from drillstring_sim.maps import map_scenario, point_scenario, run_batch
 from drillstring_sim.maps.cli import compute_map, main
 from drillstring_sim.maps.grid import parse_grid

@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from drillstring_control import ConstantTorque, Measurement, PDController, PDGains
+from drillstring_common.measurement import Measurement
+from drillstring_control import ConstantTorque, PDController, PDGains
 from drillstring_control.nodes._controller_core import (
     STATE_FIELDS,
     ControllerCore,
@@ -89,8 +90,9 @@ def test_stateful_laws_in_the_node_core_reproduce_the_offline_commands(law):
     stateful laws advance their state by the stamp difference, as the sampled simulator does."""
     from dataclasses import replace
 
+    from drillstring_common.ros.topics import CONTROLLER_FQN
     from drillstring_control.config import controller_from_params
-    from drillstring_sim.scenario import CONTROLLER_FQN, node_values, packaged_params, preset
+    from drillstring_sim.scenario import node_values, packaged_params, preset
     from drillstring_sim.simulate import simulate
 
     params = {**node_values(packaged_params(), CONTROLLER_FQN), "controller": law}

@@ -17,7 +17,7 @@ import time
 
 import pytest
 
-from drillstring_sim.ros.transport import rclpy_available
+from drillstring_common.ros.transport import rclpy_available
 
 #: What the issue asks of every node: stopped within a second of Ctrl-C.
 STOP_WITHIN_S = 1.0

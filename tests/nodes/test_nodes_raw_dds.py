@@ -2,7 +2,7 @@
 
 The nodes run as child processes (loopback-only by their own configuration). This test
 process talks to them with cyclonedds entities defined here: its own ``IdlStruct`` types,
-its own QoS, its own loopback configuration, and no import of ``drillstring_sim.ros``.
+its own QoS, its own loopback configuration, and no import of ``drillstring_common.ros``.
 It checks what a Jazzy node would see (``rt/`` names, type names, XCDR1, QoS), plays a
 lockstep peer, injects bad input, and kills the controller.
 """

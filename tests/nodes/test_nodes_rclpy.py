@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from drillstring_sim.ros.transport import rclpy_available
+from drillstring_common.ros.transport import rclpy_available
 
 pytestmark = [
     pytest.mark.rclpy, pytest.mark.timeout(120),

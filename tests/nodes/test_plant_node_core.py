@@ -7,10 +7,10 @@ import math
 
 import pytest
 
+from drillstring_common.timebase import ns_to_s
 from drillstring_sim.nodes._plant_node_core import OK, WARN, PlantNodeCore
 from drillstring_sim.plant_config import PlantConfig
 from drillstring_sim.plant_core import PlantCore
-from drillstring_sim.timebase import ns_to_s
 
 MS = 1_000_000  # ns
 

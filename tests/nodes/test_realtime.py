@@ -16,9 +16,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.nodes._latency import LatencyHistogram
-from drillstring_sim.nodes._realtime import (
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros.latency import LatencyHistogram
+from drillstring_common.ros.realtime import (
     CpuLatencyRequest,
     check_busy_wait_priority,
     check_cpus,

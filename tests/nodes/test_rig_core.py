@@ -8,6 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from drillstring_common.ros.params_file import load_params
+from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
 from drillstring_control import ConstantTorque, PDController, PDGains
 from drillstring_control.config import controller_from_params
 from drillstring_sim.nodes._rig_core import (
@@ -17,8 +19,7 @@ from drillstring_sim.nodes._rig_core import (
     write_params_file,
 )
 from drillstring_sim.plant_config import PlantConfig, plant_config_from_params, plant_params
-from drillstring_sim.ros.params_file import load_params
-from drillstring_sim.scenario import CONTROLLER_FQN, PLANT_FQN, Scenario, node_values, preset
+from drillstring_sim.scenario import Scenario, node_values, preset
 
 MS = 1_000_000
 

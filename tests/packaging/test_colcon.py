@@ -27,7 +27,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 WRAPPERS = REPO / "ros2"
-PACKAGES = ("drillstring_sim", "drillstring_control")
+PACKAGES = ("drillstring_common", "drillstring_control", "drillstring_sim")
 
 #: (ROS package, executable, module) exactly as the wrappers' setup.py files declare them.
 EXECUTABLES = (
@@ -70,7 +70,7 @@ def _console_scripts(pkg: str) -> dict[str, str]:
         if isinstance(node, ast.keyword) and node.arg == "entry_points":
             scripts = ast.literal_eval(node.value)["console_scripts"]
             return dict((part.strip() for part in spec.split("=", 1)) for spec in scripts)
-    raise AssertionError(f"ros2/{pkg}/setup.py passes no entry_points to setup()")
+    return {}  # a library package: no executables
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)
@@ -107,11 +107,6 @@ def test_manifest_is_format_3_ament_python_at_the_project_version(pkg):
     assert m.findtext("name") == pkg
     assert m.findtext("export/build_type") == "ament_python"
     assert m.findtext("version") == _pyproject()["project"]["version"]
-    exec_deps = {e.text for e in m.findall("exec_depend")}
-    assert {"rclpy", "std_msgs", "sensor_msgs", "rosgraph_msgs", "diagnostic_msgs"} <= exec_deps
-    if pkg == "drillstring_control":
-        # its import package imports drillstring_sim (errors, argument checks)
-        assert "drillstring_sim" in exec_deps
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)
@@ -137,7 +132,7 @@ ROSDEP_KEYS = {
 #: optional extras), so no package.xml entry; typing_extensions is read by type checkers only.
 #: The ROS message packages the rclpy backend imports are checked separately.
 PIP_ONLY = {"mcap", "rosbags", "cyclonedds", "zstandard", "lz4", "dask", "typing_extensions"}
-PROJECT = {"drillstring_sim", "drillstring_control"}
+PROJECT = set(PACKAGES)
 
 
 def _imports(paths: list[Path]) -> set[str]:
@@ -163,22 +158,36 @@ def _exec_depends(pkg: str) -> set[str]:
     return {e.text for e in _manifest(pkg).iter("exec_depend")}
 
 
+#: The project's packages each may import, lowest first (tests/test_layers.py checks the
+#: modules themselves); the launch file starts drillstring_control's controller.
+PROJECT_DEPENDS = {
+    "drillstring_common": set(),
+    "drillstring_control": {"drillstring_common"},
+    "drillstring_sim": {"drillstring_common", "drillstring_control"},
+}
+
+
 @pytest.mark.parametrize("pkg", PACKAGES)
 def test_manifest_declares_what_the_code_imports(pkg):
-    third_party = _imports(_code_of(pkg)) - set(sys.stdlib_module_names) - PROJECT - {"__future__"}
+    imported = _imports(_code_of(pkg))
+    third_party = imported - set(sys.stdlib_module_names) - PROJECT - {"__future__"}
     unknown = third_party - set(ROSDEP_KEYS) - PIP_ONLY
     assert not unknown, f"{pkg} imports {unknown}: give each a rosdep key or list it as pip-only"
-    missing = {ROSDEP_KEYS[m] for m in third_party & set(ROSDEP_KEYS)} - _exec_depends(pkg)
+    needed = {ROSDEP_KEYS[m] for m in third_party & set(ROSDEP_KEYS)}
+    needed |= (imported & PROJECT) - {pkg}
+    assert (imported & PROJECT) - {pkg} <= PROJECT_DEPENDS[pkg], f"{pkg} imports above its layer"
+    missing = needed - _exec_depends(pkg)
     assert not missing, f"ros2/{pkg}/package.xml lacks exec_depend {sorted(missing)}"
+    # and declares nothing of the project it does not import
+    assert _exec_depends(pkg) & PROJECT <= needed | PROJECT_DEPENDS[pkg]
 
 
-@pytest.mark.parametrize("pkg", PACKAGES)
-def test_manifest_declares_the_message_packages_the_rclpy_backend_loads(pkg):
-    from drillstring_sim.ros.typesupport import RIG_TYPES
+def test_manifest_declares_the_message_packages_the_rclpy_backend_loads():
+    from drillstring_common.ros.typesupport import RIG_TYPES
 
     # rmw_dds_common's graph message is the DDS backend's own business (no ROS install)
     packages = {t.split("/")[0] for t in RIG_TYPES} - {"rmw_dds_common"}
-    assert packages | {"builtin_interfaces"} <= _exec_depends(pkg)
+    assert packages | {"builtin_interfaces"} <= _exec_depends("drillstring_common")
 
 
 # --- colcon builds --------------------------------------------------------------------------

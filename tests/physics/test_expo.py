@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from drillstring_common.errors import ParameterError
+from drillstring_common.measurement import Measurement
+from drillstring_common.timebase import ns_to_s
 from drillstring_control import ConstantTorque, PDController
-from drillstring_control.base import Measurement
-from drillstring_sim.errors import ParameterError
 from drillstring_sim.physics import DrillStringModel, _expo, paper_chain, paper_friction
 from drillstring_sim.physics.model import SLIP_POS, STICK, reaction_torque
 from drillstring_sim.physics.reference import ReferenceIntegrator, reference_run
@@ -25,7 +26,6 @@ from drillstring_sim.physics.stepper import METHODS, AffineTorque, HybridStepper
 from drillstring_sim.plant_core import PlantCore
 from drillstring_sim.scenario import preset
 from drillstring_sim.simulate import simulate
-from drillstring_sim.timebase import ns_to_s
 from tests.physics.test_model import linear_matrix
 
 PD = PDController(t_on=0.0)

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drillstring_sim.errors import ParameterError, UnknownNameError
+from drillstring_common.errors import ParameterError, UnknownNameError
 from drillstring_sim.physics import ChainParams, FrictionParams, get_friction_law, paper_chain
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from drillstring_sim.errors import ParameterError, UnknownNameError
+from drillstring_common.errors import ParameterError, UnknownNameError
 from drillstring_sim.physics import DrillStringModel, paper_chain, paper_friction
 from drillstring_sim.physics.model import SLIP_POS, STICK, reaction_torque
 from drillstring_sim.physics.stepper import RK_METHODS, HybridStepper, held

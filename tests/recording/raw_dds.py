@@ -1,6 +1,6 @@
 """An independent raw Cyclone DDS endpoint for the tests: own types, own QoS, own config.
 
-Nothing here imports ``drillstring_sim.ros``. (No ``from __future__ import annotations``:
+Nothing here imports ``drillstring_common.ros``. (No ``from __future__ import annotations``:
 cyclonedds resolves the IdlStruct annotations at runtime.)
 """
 

@@ -178,9 +178,9 @@ def recorder_args(out: Path, *extra: str) -> list[str]:
 #: "sent <wall start> <wall end>" at the end and exits after "quit".
 PUBLISHER = """
 import sys, time
-from drillstring_sim.ros import msgs
-from drillstring_sim.ros.transport import create_transport
-from drillstring_sim import topics as T
+from drillstring_common.ros import msgs
+from drillstring_common.ros.transport import create_transport
+from drillstring_common.ros import topics as T
 N, PERIOD, DT_NS = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
 tr = create_transport("dds")
 node = tr.create_node("fake_plant", "/drillstring")

@@ -11,12 +11,12 @@ import struct
 
 import pytest
 
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros import msgs
+from drillstring_common.ros.qos import CLOCK, DEFAULT, LATCHED, QosProfile
 from drillstring_sim.bag.qos_yaml import OfferedQos
-from drillstring_sim.errors import ParameterError
 from drillstring_sim.nodes.recorder import Sequencer, recorder_qos, resolve_topics, stamp_of
 from drillstring_sim.nodes.replay import merge_offers, parse_remaps, remap
-from drillstring_sim.ros import msgs
-from drillstring_sim.ros.qos import CLOCK, DEFAULT, LATCHED, QosProfile
 
 TYPES = {
     "/clock": "rosgraph_msgs/msg/Clock",

@@ -19,8 +19,8 @@ from drillstring_sim.bag.reader import read_bag
 
 PUBLISHER = r'''
 import sys, time
-from drillstring_sim.ros import msgs, qos
-from drillstring_sim.ros.transport import create_transport
+from drillstring_common.ros import msgs, qos
+from drillstring_common.ros.transport import create_transport
 latched = sys.argv[1] == "latched"
 with create_transport("dds") as t:
     n = t.create_node("wob_source_" + sys.argv[1], "/drillstring")
@@ -65,7 +65,7 @@ def test_latched_then_volatile_publishers_are_both_recorded_once(tmp_path):
         for p in procs:
             p.kill()
     values = [m.data for m in read_bag(out, topics="/drillstring/wob")]
-    from drillstring_sim.ros import msgs
+    from drillstring_common.ros import msgs
 
     got = [msgs.decode("std_msgs/msg/Float64", v).data for v in values]
     assert got == [20000.0] + [100.0 + k for k in range(20)], got
@@ -80,7 +80,7 @@ def test_latched_then_volatile_publishers_are_both_recorded_once(tmp_path):
 
 def test_the_rig_table_alone_would_not_match_a_volatile_publisher():
     """The reason for adapting: a TRANSIENT_LOCAL request refuses a VOLATILE offer."""
-    from drillstring_sim.ros import qos
+    from drillstring_common.ros import qos
 
     assert not qos.accepts(qos.LATCHED, qos.DEFAULT)
     assert qos.accepts(qos.QosProfile("keep_all", 1, "reliable", "volatile"), qos.LATCHED)

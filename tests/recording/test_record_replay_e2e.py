@@ -143,7 +143,7 @@ def test_replayed_joint_states_into_a_fresh_controller_reproduce_the_commands(
                 if 30 * 10**9 <= m.log_time_ns <= 35 * 10**9]
     wait_count(torque, len(recorded), timeout=10)
     assert ctrl.proc.poll() is None, ctrl.stderr
-    from drillstring_sim.ros import msgs  # decoding the bag side only
+    from drillstring_common.ros import msgs  # decoding the bag side only
 
     want = np.array([msgs.decode(m.type_name, m.data).data for m in recorded])
     got = np.array([s.data for s in torque.samples()])

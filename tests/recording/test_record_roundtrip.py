@@ -20,8 +20,8 @@ from rec_helpers import ProcGroup, recorder_args, start_publisher
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from drillstring_common.ros.topics import ALL_TOPICS
 from drillstring_sim.bag.qos_yaml import OfferedQos, parse_offered_qos
-from drillstring_sim.topics import ALL_TOPICS
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(90)]
 

@@ -1,7 +1,7 @@
 """drillstring-replay against an independent raw Cyclone DDS subscriber in this process.
 
 The subscriber uses its own IdlStruct types, QoS and loopback configuration and does not
-import ``drillstring_sim.ros``. It timestamps each sample in a listener (Cyclone's receive
+import ``drillstring_common.ros``. It timestamps each sample in a listener (Cyclone's receive
 thread) with ``time.monotonic()``. Checked: counts and values; the QoS each replay writer
 offers (from DCPSPublication) equals the recorded one; timing.
 
@@ -24,8 +24,8 @@ from raw_dds import RawClock, RawFloat64, RawJointState, Receiver, raw_qos, wait
 from rec_helpers import child_env
 from rosbags.typesys import Stores, get_typestore
 
+from drillstring_common.ros.qos import DEFAULT, LATCHED
 from drillstring_sim.bag.writer import BagWriter
-from drillstring_sim.ros.qos import DEFAULT, LATCHED
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(90)]
 

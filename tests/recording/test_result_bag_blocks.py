@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from drillstring_sim.errors import ParameterError
+from drillstring_common.errors import ParameterError
 from drillstring_sim.physics.params import ChainParams
 from drillstring_sim.recording import (
     efforts,

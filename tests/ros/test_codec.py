@@ -1,6 +1,6 @@
 """The hand-written XCDR1 codec of the hot messages against cyclonedds and rosbags.
 
-:mod:`drillstring_sim.ros.codec` must produce the same bytes as the reference encoder
+:mod:`drillstring_common.ros.codec` must produce the same bytes as the reference encoder
 (:func:`msgs.encode`, cyclonedds) and as an independent one (rosbags, Jazzy typestore), decode
 anything they produce (both byte orders) to the same message, and reject malformed data with
 a ParameterError naming the field, never with a struct/Unicode error or a wrong message.
@@ -16,8 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from rosbags.typesys import Stores, get_typestore
 
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.ros import codec, msgs
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros import codec, msgs
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 RB = TS.types

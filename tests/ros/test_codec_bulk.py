@@ -13,9 +13,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drillstring_sim import timebase
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.ros import codec, msgs
+from drillstring_common import timebase
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros import codec, msgs
 
 names = st.text(st.characters(blacklist_characters="\0", blacklist_categories=("Cs",)),
                 max_size=9)

@@ -3,7 +3,7 @@
 The project's transport runs in child processes (started with ``CYCLONEDDS_URI`` unset, so it
 must apply its own loopback configuration). This test process talks to it through raw
 cyclonedds entities defined *here*: its own ``IdlStruct`` types, its own QoS, its own loopback
-configuration, and no import of ``drillstring_sim.ros``. What a Jazzy node would see is
+configuration, and no import of ``drillstring_common.ros``. What a Jazzy node would see is
 checked from the outside: DDS topic and type names, XCDR1 payloads, offered QoS,
 participant USER_DATA, advertised addresses, and ``ros_discovery_info``.
 
@@ -49,7 +49,7 @@ from dds_peer import (
     wait_for,
 )
 
-from drillstring_sim.errors import ParameterError, TransportError, UnknownNameError
+from drillstring_common.errors import ParameterError, TransportError, UnknownNameError
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]
 
@@ -129,8 +129,8 @@ class Child:
 # The project's publisher side: node /drillstring/plant with three publishers.
 PUBLISHER_CHILD = """
 import json, sys, time
-from drillstring_sim.ros import msgs, qos
-from drillstring_sim.ros.transport import create_transport
+from drillstring_common.ros import msgs, qos
+from drillstring_common.ros.transport import create_transport
 
 def say(**kw):
     print(json.dumps(kw), flush=True)
@@ -161,8 +161,8 @@ with create_transport("dds") as transport:
 # The project's subscriber side: node /drillstring/controller; reports what it gets.
 SUBSCRIBER_CHILD = """
 import json, sys, threading, time
-from drillstring_sim.ros import msgs, qos
-from drillstring_sim.ros.transport import create_transport
+from drillstring_common.ros import msgs, qos
+from drillstring_common.ros.transport import create_transport
 
 def say(**kw):
     print(json.dumps(kw), flush=True)
@@ -465,7 +465,7 @@ def test_writer_process_exit_does_not_kill_the_spin_loop(raw):
 
 
 # --- the project's transport inside this process (LOCAL_DOMAIN) -----------------------------
-# Only these tests import drillstring_sim.ros; the raw endpoints above never see its objects.
+# Only these tests import drillstring_common.ros; the raw endpoints above never see its objects.
 
 
 @pytest.fixture
@@ -473,7 +473,7 @@ def ros(monkeypatch):
     """The project's ROS modules, with the environment of a plain user shell."""
     monkeypatch.delenv("CYCLONEDDS_URI", raising=False)
     monkeypatch.delenv(NETWORK_ENV, raising=False)
-    from drillstring_sim.ros import dds, msgs, qos, transport
+    from drillstring_common.ros import dds, msgs, qos, transport
 
     return type("Ros", (), {"dds": dds, "msgs": msgs, "qos": qos, "transport": transport})
 
@@ -512,8 +512,8 @@ def test_local_round_trip_counts_callbacks(ros, local):
 
 ACKER_CHILD = f"""
 import json, time
-from drillstring_sim.ros import qos
-from drillstring_sim.ros.transport import create_transport
+from drillstring_common.ros import qos
+from drillstring_common.ros.transport import create_transport
 with create_transport("dds", domain_id={LOCAL_DOMAIN}) as t:
     n = t.create_node("acker")
     n.create_subscription("/acks", "std_msgs/msg/Float64", qos.DEFAULT, lambda m: None)

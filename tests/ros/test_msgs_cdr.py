@@ -20,8 +20,8 @@ from mcap.reader import make_reader
 from mcap_ros2.writer import Writer as McapRos2Writer
 from rosbags.typesys import Stores, get_typestore
 
-from drillstring_sim.errors import ParameterError, UnknownNameError
-from drillstring_sim.ros import msgs, typesupport
+from drillstring_common.errors import ParameterError, UnknownNameError
+from drillstring_common.ros import msgs, typesupport
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 RB = TS.types  # rosbags' generated classes, by ROS type name

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.ros import names
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros import names
 
 
 @pytest.mark.parametrize(

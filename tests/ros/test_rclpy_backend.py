@@ -20,8 +20,8 @@ from pathlib import Path
 
 import pytest
 
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.ros import msgs, qos
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros import msgs, qos
 
 ROOT = Path(__file__).resolve().parents[2]
 RCLPY_SKIP_REASON = ("rclpy not importable in this process; tests/jazzy/test_rclpy_suite.py "
@@ -68,7 +68,7 @@ def rclpy_transport(monkeypatch):
     pytest.importorskip("rclpy", reason=RCLPY_SKIP_REASON)
     # a DDS-backend peer applies loopback-only discovery; make the ROS side do the same
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    from drillstring_sim.ros.rclpy_backend import RclpyTransport
+    from drillstring_common.ros.rclpy_backend import RclpyTransport
 
     with RclpyTransport(domain_id=DOMAIN) as transport:
         yield transport
@@ -129,7 +129,7 @@ def test_rclpy_setpoint_takes_latched_and_volatile_publishers(rclpy_transport):
 
 @pytest.mark.rclpy
 def test_rclpy_parameters_are_declared_with_descriptors(rclpy_transport):
-    from drillstring_sim.ros.parameters import ParameterSpec
+    from drillstring_common.ros.parameters import ParameterSpec
 
     node = rclpy_transport.create_node("params")
     changed = []
@@ -155,7 +155,7 @@ def test_rclpy_qos_mapping():
     pytest.importorskip("rclpy", reason=RCLPY_SKIP_REASON)
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
-    from drillstring_sim.ros.rclpy_backend import rclpy_qos
+    from drillstring_common.ros.rclpy_backend import rclpy_qos
 
     latched = rclpy_qos(qos.LATCHED)
     assert latched.history == HistoryPolicy.KEEP_LAST and latched.depth == 1
@@ -188,8 +188,8 @@ def test_rclpy_interrupt_and_callback_errors(rclpy_transport):
 
 DDS_PUBLISHER_CHILD = """
 import sys
-from drillstring_sim.ros import msgs, qos
-from drillstring_sim.ros.transport import create_transport
+from drillstring_common.ros import msgs, qos
+from drillstring_common.ros.transport import create_transport
 with create_transport("dds") as t:
     node = t.create_node("plant", "/drillstring")
     pub = node.create_publisher("bit_velocity", "std_msgs/msg/Float64", qos.DEFAULT)
@@ -241,8 +241,8 @@ def test_ros_node_sees_dds_backend_node_and_its_data(rclpy_transport):
 
 DDS_SUBSCRIBER_CHILD = """
 import json, time
-from drillstring_sim.ros import msgs, qos
-from drillstring_sim.ros.transport import create_transport
+from drillstring_common.ros import msgs, qos
+from drillstring_common.ros.transport import create_transport
 with create_transport("dds") as t:
     node = t.create_node("controller", "/drillstring")
     node.create_subscription("wob", "std_msgs/msg/Float64", qos.DEFAULT,

@@ -10,9 +10,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from drillstring_sim.errors import ConfigError
-from drillstring_sim.ros.params_file import node_key_matches, parse_params, parse_value, rcl_value
-from drillstring_sim.ros.ros_args import parse_ros_args
+from drillstring_common.errors import ConfigError
+from drillstring_common.ros.params_file import (
+    node_key_matches,
+    parse_params,
+    parse_value,
+    rcl_value,
+)
+from drillstring_common.ros.ros_args import parse_ros_args
 
 PLANT = "/drillstring/drillstring_plant"
 
