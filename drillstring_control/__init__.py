@@ -1,14 +1,11 @@
-"""Controllers for the drill-string rig: pure objects, measurement and time in, torque out."""
+"""Controllers for the drill-string rig: pure objects, measurement and time in, torque out.
 
-from drillstring_control.base import CONTROLLERS, Controller, get_controller_class
+Laws by name in :mod:`drillstring_control.registry`; the controller node in
+:mod:`drillstring_control.nodes.controller`.
+"""
+
+from drillstring_control.base import Controller, LawParameter
 from drillstring_control.constant import ConstantTorque
 from drillstring_control.pd import PDController, PDGains
 
-__all__ = [
-    "CONTROLLERS",
-    "ConstantTorque",
-    "Controller",
-    "PDController",
-    "PDGains",
-    "get_controller_class",
-]
+__all__ = ["ConstantTorque", "Controller", "LawParameter", "PDController", "PDGains"]

@@ -18,13 +18,33 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from drillstring_common.checks import non_negative
 from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
-from drillstring_control.base import Controller, StatefulController, saturate
+from drillstring_control.base import (
+    Controller,
+    LawParameter,
+    StatefulController,
+    limit_from_param,
+    saturate,
+)
+
+SLEW_RATE = LawParameter("actuator.slew_rate", 0.0,
+                         "largest rate of change of the drive torque (N·m/s; 0 = none)")
+LAG = LawParameter("actuator.lag", 0.0, "first-order drive time constant (s; 0 = none)")
+DELAY = LawParameter("actuator.delay", 0.0, "measurement delay seen by the law (s; 0 = none)")
+#: The drive's parameters, the same for every law.
+PARAMETERS: tuple[LawParameter, ...] = (SLEW_RATE, LAG, DELAY)
+
+
+def needs_drive(p: Mapping[str, Any]) -> bool:
+    """Whether the actuator parameters ask for a drive model (any of them non-zero)."""
+    return any(p.get(q.name, 0.0) != 0 for q in PARAMETERS)
 
 
 class Actuated(StatefulController):
@@ -51,9 +71,29 @@ class Actuated(StatefulController):
         self.delay = non_negative("delay", delay)
         super().__init__()
 
+    @classmethod
+    def around(cls, inner: Controller, p: Mapping[str, Any]) -> Actuated:
+        """``inner`` behind the drive the actuator parameters describe; the drive's torque
+        capacity is the law's own ``torque_limit`` (the law keeps it for anti-windup)."""
+        limit = limit_from_param(p["torque_limit"]) if "torque_limit" in p else None
+        slew = non_negative(SLEW_RATE.name, p[SLEW_RATE.name])
+        return cls(inner, torque_limit=limit, slew_rate=slew or None,
+                   lag=non_negative(LAG.name, p[LAG.name]),
+                   delay=non_negative(DELAY.name, p[DELAY.name]))
+
+    def to_params(self) -> dict[str, Any]:
+        """The inner law's parameters and the drive's."""
+        return {**self.inner.to_params(),
+                SLEW_RATE.name: 0.0 if self.slew_rate is None else float(self.slew_rate),
+                LAG.name: float(self.lag), DELAY.name: float(self.delay)}
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> Actuated:
+        raise TypeError("Actuated wraps a law: drillstring_control.registry.build makes it")
+
     @property
-    def vd(self):
-        return getattr(self.inner, "vd", None)
+    def reference(self) -> float | None:
+        return self.inner.reference
 
     @property
     def t_on(self) -> float:
@@ -94,10 +134,14 @@ class Actuated(StatefulController):
         return self.y if self.y is not None else self.inner.command(t, m)
 
     def advance(self, t: float, dt: float, m: Measurement) -> float:
-        force = self.force
-        if force is not None and hasattr(self.inner, "force"):
-            self.inner.force = force
-        u = self.inner.update(t, dt, self._delayed(t, m))
+        force, inner, seen = self.force, self.inner, self._delayed(t, m)
+        if force is None:
+            u = inner.update(t, dt, seen)
+        elif isinstance(inner, StatefulController):
+            inner.force = force  # the law switches itself and keeps its state
+            u = inner.update(t, dt, seen)
+        else:  # a stateless law: the branch of its switch that the enable flag selects
+            u = inner.on_interval(math.inf if force else -math.inf)(t, seen)
         u = saturate(u, self.torque_limit)
         y = self.y
         if y is None:  # first command: the drive starts there

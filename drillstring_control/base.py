@@ -1,16 +1,90 @@
-"""The one controller interface every law implements, and the registry of laws by name."""
+"""The one controller interface every law implements, and the parameters a law declares.
+
+A law is a small closed class: it declares its parameters once (:class:`LawParameter`: name,
+default, description with the unit), builds itself from parameter values
+(:meth:`Controller.from_params`) and turns itself back into them (:meth:`Controller.to_params`),
+and states its reference speed (:attr:`Controller.reference`). The registry of laws by name
+is :mod:`drillstring_control.registry`.
+"""
 
 from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
-from drillstring_common.errors import ParameterError, UnknownNameError
+from drillstring_common.checks import finite
+from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
 from drillstring_common.torque import AffineTorque
+
+
+@dataclass(frozen=True)
+class LawParameter:
+    """One parameter of a law, by the name the controller node declares and a params file or a
+    scenario's ``controller:`` block uses.
+
+    Attributes
+    ----------
+    name : str
+        Flat name: a shared one (``vd``), or the law's own under its name (``pd.k1``).
+    default : float or str
+    description : str
+        What ``ros2 param describe`` shows, with the unit.
+    read_only : bool
+        Fixed at start-up (the law itself); everything else may change while it runs.
+    """
+
+    name: str
+    default: float | str
+    description: str
+    read_only: bool = False
+
+
+#: The parameters several laws share; a law lists those it takes in ``Controller.shared``.
+VD = LawParameter("vd", 6.0, "desired speed Φ̇d (rad/s)")
+U0 = LawParameter("u0", 3450.0, "table torque before the law is switched on (N·m)")
+T_ON = LawParameter("t_on", 0.0, "switch-on time of the law (s; .inf = never)")
+TORQUE_LIMIT = LawParameter("torque_limit", 0.0,
+                            "output saturation and anti-windup limit (N·m; 0 = none)")
+SHARED: tuple[LawParameter, ...] = (VD, U0, T_ON, TORQUE_LIMIT)
+
+
+def number(p: Mapping[str, Any], q: LawParameter) -> float:
+    """The value of parameter ``q`` in ``p`` as a float; not a finite number: an error naming
+    the parameter (a law's own range checks follow in its constructor)."""
+    return finite(q.name, p[q.name])
+
+
+def switch_time(value: Any) -> float:
+    """``t_on`` from a parameter value: a number, or ``inf`` / ``.inf`` / ``never``."""
+    if isinstance(value, str) and value.strip().lower() in ("inf", ".inf", "never"):
+        return math.inf
+    return check_switch_time("t_on", value)
+
+
+def limit_from_param(value: Any) -> float | None:
+    """``torque_limit`` from a parameter value: 0 (or inf) means none."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) \
+            or value < 0:
+        raise ParameterError(f"torque_limit = {value!r}: must be a number >= 0 (N·m; 0 = none)")
+    return None if value == 0 or math.isinf(value) else float(value)
+
+
+def shared_values(p: Mapping[str, Any]) -> dict[str, Any]:
+    """The shared parameters as the laws' constructor arguments (vd, u0, t_on, torque_limit)."""
+    return {"vd": number(p, VD), "u0": number(p, U0), "t_on": switch_time(p["t_on"]),
+            "torque_limit": limit_from_param(p["torque_limit"])}
+
+
+def shared_params(law: Any) -> dict[str, Any]:
+    """The inverse of :func:`shared_values` for a law with those four attributes."""
+    return {"vd": float(law.vd), "u0": float(law.u0), "t_on": float(law.t_on),
+            "torque_limit": 0.0 if law.torque_limit is None else float(law.torque_limit)}
 
 
 class Controller(ABC):
@@ -24,9 +98,33 @@ class Controller(ABC):
     """
 
     #: Registry name (``pd``, ``constant``, ...).
-    name: str = ""
+    name: ClassVar[str] = ""
     #: True if ``command`` depends on no internal state (usable in continuous mode).
-    stateless: bool = True
+    stateless: ClassVar[bool] = True
+    #: The shared parameters (:data:`SHARED` names) the law takes.
+    shared: ClassVar[tuple[str, ...]] = ("vd", "u0", "t_on", "torque_limit")
+    #: The law's own parameters, named ``<name>.<key>``.
+    own: ClassVar[tuple[LawParameter, ...]] = ()
+
+    @classmethod
+    @abstractmethod
+    def from_params(cls, p: Mapping[str, Any]) -> Controller:
+        """The law from flat parameter values holding every name it takes (shared and own).
+
+        Raises
+        ------
+        ParameterError
+            A value of the wrong type or out of range, naming the parameter.
+        """
+
+    @abstractmethod
+    def to_params(self) -> dict[str, Any]:
+        """The values of the parameters the law takes; ``from_params`` of them is an equal law."""
+
+    @property
+    def reference(self) -> float | None:
+        """The speed the law steers to (rad/s), None for laws without one."""
+        return None
 
     @abstractmethod
     def command(self, t: float, m: Measurement) -> float:
@@ -122,32 +220,11 @@ def check_switch_time(name: str, value: object) -> float:
 
 
 def check_limit(limit: float | None) -> float | None:
+    """A torque limit as a law holds it: None (no limit) or a finite number > 0, N·m."""
     if limit is None:
         return None
-    if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0:
-        raise ParameterError(f"torque_limit = {limit!r}: must be a number > 0 (N·m) or null")
-    if not math.isfinite(limit):
-        return None
+    if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0 \
+            or not math.isfinite(limit):
+        raise ParameterError(f"torque_limit = {limit!r}: must be a finite number > 0 (N·m) "
+                             "or None for none")
     return float(limit)
-
-
-def _registry() -> dict[str, type[Controller]]:
-    from drillstring_control.constant import ConstantTorque
-    from drillstring_control.pd import PDController
-    from drillstring_control.pid import PIDController
-    from drillstring_control.softspeed import SoftSpeedController
-    from drillstring_control.ztorque import ZTorqueController
-
-    return {c.name: c for c in (PDController, ConstantTorque, PIDController,
-                                SoftSpeedController, ZTorqueController)}
-
-
-CONTROLLERS: tuple[str, ...] = ("pd", "constant", "pid", "softspeed", "ztorque")
-
-
-def get_controller_class(name: str) -> type[Controller]:
-    """Controller class by registry name; an unknown name lists the valid ones."""
-    reg = _registry()
-    if name not in reg:
-        raise UnknownNameError(f"controller {name!r} is unknown; valid: {', '.join(sorted(reg))}")
-    return reg[name]

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from drillstring_common.checks import finite
 from drillstring_common.measurement import Measurement
 from drillstring_common.torque import AffineTorque
-from drillstring_control.base import Controller
+from drillstring_control.base import U0, Controller, number
 
 
 @dataclass(frozen=True)
@@ -20,11 +22,19 @@ class ConstantTorque(Controller):
         Table torque.
     """
 
-    u0: float = 3450.0
+    u0: float = U0.default
     name = "constant"
+    shared = ("u0",)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "u0", finite("u0", self.u0))
+        finite("u0", self.u0)
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> ConstantTorque:
+        return cls(u0=number(p, U0))
+
+    def to_params(self) -> dict[str, Any]:
+        return {U0.name: float(self.u0)}
 
     def command(self, t: float, m: Measurement) -> float:
         return self.u0

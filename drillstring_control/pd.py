@@ -9,14 +9,31 @@ speed errors. There is no integral action, so the bit settles below ``vd``
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from drillstring_common.checks import finite, non_negative
 from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
 from drillstring_common.torque import AffineTorque
-from drillstring_control.base import Controller, check_limit, check_switch_time, saturate
+from drillstring_control.base import (
+    T_ON,
+    U0,
+    VD,
+    Controller,
+    LawParameter,
+    check_limit,
+    check_switch_time,
+    number,
+    saturate,
+    shared_params,
+    shared_values,
+)
+
+K1 = LawParameter("pd.k1", 500.0, "eq. 3 twist gain (N·m/rad)")
+K2 = LawParameter("pd.k2", 300.0, "eq. 3 table-speed error gain (N·m·s/rad)")
+K3 = LawParameter("pd.k3", 200.0, "eq. 3 bit-speed error gain (N·m·s/rad)")
 
 
 @dataclass(frozen=True)
@@ -30,13 +47,13 @@ class PDGains:
     k3 : float, N·m·s/rad   bit-speed error gain
     """
 
-    k1: float = 500.0
-    k2: float = 300.0
-    k3: float = 200.0
+    k1: float = K1.default
+    k2: float = K2.default
+    k3: float = K3.default
 
     def __post_init__(self) -> None:
         for key in ("k1", "k2", "k3"):
-            object.__setattr__(self, key, non_negative(key, getattr(self, key)))
+            non_negative(key, getattr(self, key))
 
 
 @dataclass(frozen=True)
@@ -57,19 +74,34 @@ class PDController(Controller):
     """
 
     gains: PDGains = field(default_factory=PDGains)
-    vd: float = 6.0
-    u0: float = 3450.0
-    t_on: float = 0.0
+    vd: float = VD.default
+    u0: float = U0.default
+    t_on: float = T_ON.default
     torque_limit: float | None = None
     name = "pd"
+    own = (K1, K2, K3)
 
     def __post_init__(self) -> None:
+        # checked, not converted: from_params hands over floats
         if not isinstance(self.gains, PDGains):
             raise ParameterError(f"gains = {self.gains!r}: must be a PDGains")
-        object.__setattr__(self, "vd", finite("vd", self.vd))
-        object.__setattr__(self, "u0", finite("u0", self.u0))
-        object.__setattr__(self, "t_on", check_switch_time("t_on", self.t_on))
-        object.__setattr__(self, "torque_limit", check_limit(self.torque_limit))
+        finite("vd", self.vd)
+        finite("u0", self.u0)
+        check_switch_time("t_on", self.t_on)
+        check_limit(self.torque_limit)
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> PDController:
+        gains = PDGains(number(p, K1), number(p, K2), number(p, K3))
+        return cls(gains=gains, **shared_values(p))
+
+    def to_params(self) -> dict[str, Any]:
+        g = self.gains
+        return {**shared_params(self), K1.name: g.k1, K2.name: g.k2, K3.name: g.k3}
+
+    @property
+    def reference(self) -> float:
+        return self.vd
 
     def law(self, m: Measurement) -> float:
         """Eq. 3 alone (no switch, no saturation), N·m."""

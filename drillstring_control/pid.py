@@ -26,19 +26,33 @@ fig5 step; k1 = 0 works too). All four gains are parameters (``pid.k1`` .. ``pid
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from drillstring_common.checks import finite, non_negative
 from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
 from drillstring_control.base import (
+    T_ON,
+    U0,
+    VD,
+    LawParameter,
     StatefulController,
     check_limit,
     check_switch_time,
+    number,
     saturate,
+    shared_params,
+    shared_values,
     where,
 )
 from drillstring_control.pd import PDGains
+
+K1 = LawParameter("pid.k1", 250.0, "twist gain (N·m/rad)")
+K2 = LawParameter("pid.k2", 300.0, "table-speed error gain (N·m·s/rad)")
+K3 = LawParameter("pid.k3", 200.0, "bit-speed error gain (N·m·s/rad)")
+KI = LawParameter("pid.ki", 50.0, "integral gain on the bit-speed error (N·m/rad)")
 
 
 @dataclass(eq=False)
@@ -60,13 +74,14 @@ class PIDController(StatefulController):
         State: ∫(vd − ωb) dt since switch-on.
     """
 
-    gains: PDGains = field(default_factory=lambda: PDGains(k1=250.0))
-    ki: float = 50.0
-    vd: float = 6.0
-    u0: float = 3450.0
-    t_on: float = 0.0
+    gains: PDGains = field(default_factory=lambda: PDGains(K1.default, K2.default, K3.default))
+    ki: float = KI.default
+    vd: float = VD.default
+    u0: float = U0.default
+    t_on: float = T_ON.default
     torque_limit: float | None = None
     name = "pid"
+    own = (K1, K2, K3, KI)
 
     def __post_init__(self) -> None:
         if not isinstance(self.gains, PDGains):
@@ -77,6 +92,20 @@ class PIDController(StatefulController):
         self.t_on = check_switch_time("t_on", self.t_on)
         self.torque_limit = check_limit(self.torque_limit)
         super().__init__()
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> PIDController:
+        gains = PDGains(number(p, K1), number(p, K2), number(p, K3))
+        return cls(gains=gains, ki=number(p, KI), **shared_values(p))
+
+    def to_params(self) -> dict[str, Any]:
+        g = self.gains
+        return {**shared_params(self), K1.name: g.k1, K2.name: g.k2, K3.name: g.k3,
+                KI.name: float(self.ki)}
+
+    @property
+    def reference(self) -> float:
+        return self.vd
 
     def __eq__(self, other: object) -> bool:
         return type(other) is type(self) and self._key() == other._key()

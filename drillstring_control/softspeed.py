@@ -10,7 +10,9 @@ are absorbed best when Z is real and equal to the pipe's characteristic impedanc
 stick-slip frequency ω_s, so
 
 * ``P = ζ``, the pipe's characteristic impedance; the paper's chain has none, the lumped
-  equivalent is ``ζ = sqrt(k_p J_1)`` = 1400 N·m·s/rad (``drillstring_control.tuning``);
+  equivalent is ``ζ = sqrt(k_p J_1)`` = 1400 N·m·s/rad (``drillstring_sim.tuning``, which
+  works these numbers out from the chain; ``tests/control/test_industrial.py`` checks the
+  defaults against it);
 * ``I = J_t ω_s²``: the integral cancels the table's inertial reactance at ω_s; with
   ω_s = 0.625 rad/s (first mode, table and bit held) and J_t = 910 kg·m², I = 355 N·m/rad.
 
@@ -22,29 +24,45 @@ Anti-windup with a ``torque_limit``: conditional integration, as in ``pid``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from drillstring_common.checks import finite, non_negative
 from drillstring_common.measurement import Measurement, SurfaceMeasurement
 from drillstring_control.base import (
+    T_ON,
+    U0,
+    VD,
+    LawParameter,
     StatefulController,
     check_limit,
     check_switch_time,
+    number,
     saturate,
+    shared_params,
+    shared_values,
     where,
 )
-from drillstring_control.tuning import pipe_impedance, stick_slip_frequency
-from drillstring_sim.physics.params import paper_chain
 
-#: Default gains for the paper's chain (see module docstring).
-DEFAULT_P = round(pipe_impedance(), 6)
-DEFAULT_I = round(paper_chain().inertia[0] * stick_slip_frequency() ** 2, 6)
+#: The tuning of the paper's chain (see the module docstring): ζ = sqrt(k_p J_1) and
+#: J_t ω_s², rounded to 1e-6.
+PIPE_IMPEDANCE = 1400.0
+TABLE_INERTIA_TIMES_WS2 = 355.155637
+KP = LawParameter("softspeed.kp", PIPE_IMPEDANCE,
+                  "speed PI proportional gain, the pipe impedance ζ (N·m·s/rad)")
+KI = LawParameter("softspeed.ki", TABLE_INERTIA_TIMES_WS2,
+                  "speed PI integral gain, Jt·ωs² (N·m/rad)")
 
 
 class _SurfaceLaw(StatefulController):
     """Shared by the surface-only laws: common checks and the surface-only view."""
 
     surface_only = True
+
+    @property
+    def reference(self) -> float:
+        return self.vd
 
     def _check_common(self) -> None:
         self.vd = finite("vd", self.vd)
@@ -103,13 +121,21 @@ class SoftSpeedController(_SurfaceLaw):
         State: the integral term, ``u0`` at switch-on.
     """
 
-    kp: float = DEFAULT_P
-    ki: float = DEFAULT_I
-    vd: float = 6.0
-    u0: float = 3450.0
-    t_on: float = 0.0
+    kp: float = KP.default
+    ki: float = KI.default
+    vd: float = VD.default
+    u0: float = U0.default
+    t_on: float = T_ON.default
     torque_limit: float | None = None
     name = "softspeed"
+    own = (KP, KI)
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> SoftSpeedController:
+        return cls(kp=number(p, KP), ki=number(p, KI), **shared_values(p))
+
+    def to_params(self) -> dict[str, Any]:
+        return {**shared_params(self), KP.name: float(self.kp), KI.name: float(self.ki)}
 
     def __post_init__(self) -> None:
         self.kp = non_negative("kp", self.kp)

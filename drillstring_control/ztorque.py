@@ -12,7 +12,7 @@ for torsional waves: the speed set-point is lowered by the torque wave over the 
 ``Δω = −ΔT / ζ`` (a rise in string torque, the bit stalling, lets the table give way). The
 high-pass keeps the mean torque (which carries the drilling load) from shifting the speed.
 
-Tuning used here: ζ = sqrt(k_p J_1) = 1400 N·m·s/rad (``drillstring_control.tuning``); a
+Tuning used here: ζ = sqrt(k_p J_1) = 1400 N·m·s/rad (``drillstring_sim.tuning``); a
 stiff speed loop P = 5 ζ (the drive's bandwidth P / J_t ≈ 7.7 rad/s, well above the
 stick-slip frequency ω_s = 0.625 rad/s, and P · dt / J_t = 0.077 at 10 ms, far inside
 discrete stability); I = J_t ω_s² as in softspeed; ``tau_f = 2 / ω_s`` ≈ 3.2 s, so the
@@ -25,15 +25,33 @@ surface torque); it needs ``surface_torque`` in the measurement.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from drillstring_common.checks import non_negative, positive
 from drillstring_common.measurement import SurfaceMeasurement
-from drillstring_control.base import saturate
-from drillstring_control.softspeed import DEFAULT_I, DEFAULT_P, _SurfaceLaw
-from drillstring_control.tuning import stick_slip_frequency
+from drillstring_control.base import (
+    T_ON,
+    U0,
+    VD,
+    LawParameter,
+    number,
+    saturate,
+    shared_params,
+    shared_values,
+)
+from drillstring_control.softspeed import PIPE_IMPEDANCE, TABLE_INERTIA_TIMES_WS2, _SurfaceLaw
 
-DEFAULT_TAU_F = round(2.0 / stick_slip_frequency(), 6)
+#: ``2 / ω_s`` for the paper's chain (ω_s = 0.625 rad/s, ``drillstring_sim.tuning``), s.
+TWO_OVER_WS = 3.20141
+KP = LawParameter("ztorque.kp", round(5.0 * PIPE_IMPEDANCE, 6),
+                  "speed-loop proportional gain (N·m·s/rad)")
+KI = LawParameter("ztorque.ki", TABLE_INERTIA_TIMES_WS2, "speed-loop integral gain (N·m/rad)")
+IMPEDANCE = LawParameter("ztorque.impedance", PIPE_IMPEDANCE,
+                         "pipe impedance ζ the torque feedback divides by (N·m·s/rad)")
+TAU_F = LawParameter("ztorque.tau_f", TWO_OVER_WS,
+                     "time constant of the torque low-pass, the high-pass corner (s)")
 
 
 @dataclass(eq=False)
@@ -51,15 +69,26 @@ class ZTorqueController(_SurfaceLaw):
     t_lp : float, N·m          state: low-passed surface torque
     """
 
-    kp: float = round(5.0 * DEFAULT_P, 6)
-    ki: float = DEFAULT_I
-    impedance: float = DEFAULT_P
-    tau_f: float = DEFAULT_TAU_F
-    vd: float = 6.0
-    u0: float = 3450.0
-    t_on: float = 0.0
+    kp: float = KP.default
+    ki: float = KI.default
+    impedance: float = IMPEDANCE.default
+    tau_f: float = TAU_F.default
+    vd: float = VD.default
+    u0: float = U0.default
+    t_on: float = T_ON.default
     torque_limit: float | None = None
     name = "ztorque"
+    own = (KP, KI, IMPEDANCE, TAU_F)
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> ZTorqueController:
+        return cls(kp=number(p, KP), ki=number(p, KI),
+                   impedance=number(p, IMPEDANCE), tau_f=number(p, TAU_F),
+                   **shared_values(p))
+
+    def to_params(self) -> dict[str, Any]:
+        return {**shared_params(self), KP.name: float(self.kp), KI.name: float(self.ki),
+                IMPEDANCE.name: float(self.impedance), TAU_F.name: float(self.tau_f)}
 
     def __post_init__(self) -> None:
         self.kp = non_negative("kp", self.kp)

@@ -34,7 +34,7 @@ from drillstring_common.errors import ConfigError
 from drillstring_common.ros.params_file import ParamOverrides, load_params
 from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
 from drillstring_control.base import Controller
-from drillstring_control.config import controller_from_params
+from drillstring_control.registry import ControllerSpec
 from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
 
 #: Parameters every ROS node has; not part of the plant's or the controller's configuration.
@@ -66,7 +66,9 @@ class Scenario:
     name : str
     plant : PlantConfig
         Chain, friction, initial WOB, physics step, publish period.
-    controller : Controller
+    controller : ControllerSpec
+        The law as data (a law object given here is turned into its parameters); every run
+        builds a fresh law from it (``controller.build()``), so a scenario carries no state.
     duration : float, s
     control_mode : "continuous" or "sampled"
         Continuous evaluates the law inside the integration (the paper's own
@@ -79,7 +81,7 @@ class Scenario:
 
     name: str
     plant: PlantConfig = field(default_factory=PlantConfig)
-    controller: Controller | None = None
+    controller: ControllerSpec = field(default_factory=ControllerSpec.from_params)
     duration: float = 500.0
     control_mode: str = "continuous"
     control_period: float = 0.01
@@ -87,8 +89,11 @@ class Scenario:
     description: str = ""
 
     def __post_init__(self) -> None:
-        if self.controller is None:
-            object.__setattr__(self, "controller", controller_from_params({}))
+        if isinstance(self.controller, Controller):  # a law object: keep its parameters only
+            object.__setattr__(self, "controller", ControllerSpec.of(self.controller))
+        elif not isinstance(self.controller, ControllerSpec):
+            raise ConfigError(f"controller = {self.controller!r}: must be a ControllerSpec "
+                              "(or a Controller, taken as its parameters)")
         object.__setattr__(self, "duration", positive("duration", self.duration))
         object.__setattr__(self, "control_period", positive("control_period", self.control_period))
         if self.control_mode not in CONTROL_MODES:
@@ -97,7 +102,7 @@ class Scenario:
             )
         if self.control_mode == "continuous" and not self.controller.stateless:
             raise ConfigError(
-                f"controller {self.controller.name!r} has internal state: use control_mode sampled"
+                f"controller {self.controller.law!r} has internal state: use control_mode sampled"
             )
         object.__setattr__(self, "wob_schedule", _check_schedule(self.wob_schedule))
 
@@ -174,7 +179,10 @@ def scenario_from_mapping(
             plant_p[key] = doc[key]
     ctrl_p = {**node_values(params, CONTROLLER_FQN), **dict(doc.get("controller") or {})}
     plant = plant_config_from_params(plant_p, where=f"{where}: plant")
-    controller = controller_from_params(ctrl_p, where=f"{where}: controller")
+    controller = ControllerSpec.from_params(ctrl_p, where=f"{where}: controller")
+    if doc.get("control_mode", "continuous") == "continuous" and "control_period" in doc:
+        raise ConfigError(f"{where}: control_period = {doc['control_period']!r} has no effect "
+                          "in continuous control mode: set control_mode: sampled, or drop it")
     kwargs: dict[str, Any] = {}
     for key in ("duration", "control_mode", "control_period", "description"):
         if key in doc:

@@ -99,7 +99,7 @@ def _torques(law: TorqueInput, x: np.ndarray, k0: int, pub_ns: int) -> np.ndarra
 
 def _run_continuous(sc: Scenario, plant: PlantCore, rec: _Record, pts: list[int],
                     pub_ns: int) -> None:
-    ctrl = sc.controller
+    ctrl = sc.controller.build()  # fresh: no state from another run
     nd = plant.model.n
     wob_steps = {s_to_ns(t): w for t, w in sc.wob_schedule}
     for i, a in enumerate(pts):
@@ -150,7 +150,7 @@ def _grid_run(plant: PlantCore, stop: int, n: int, law: TorqueInput, rec: _Recor
 
 def _run_sampled(sc: Scenario, plant: PlantCore, rec: _Record, pts: list[int], pub_ns: int,
                  ctrl_ns: int) -> None:
-    ctrl = sc.controller
+    ctrl = sc.controller.build()  # fresh: no state from another run
     model = plant.model
     wob_steps = {s_to_ns(t): w for t, w in sc.wob_schedule}
     held = plant.torque
@@ -219,7 +219,7 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
         wob=rec.wob,
         mode=rec.mode,
         disk_names=sc.plant.chain.disk_names,
-        vd=getattr(sc.controller, "vd", None),
+        vd=sc.controller.reference,
         meta={
             "scenario": sc.name,
             "control_mode": sc.control_mode,

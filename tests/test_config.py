@@ -10,8 +10,7 @@ import pytest
 from drillstring_common.errors import ConfigError
 from drillstring_common.ros.params_file import load_params, parse_params
 from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
-from drillstring_control import PDController
-from drillstring_control.config import controller_from_params
+from drillstring_control import PDController, registry
 from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
 from drillstring_sim.scenario import PAPER_PARAMS_YAML, PRESETS, load_scenario, node_values, preset
 
@@ -34,7 +33,7 @@ def test_paper_yaml_holds_table_1():
     assert (c.table_damping, c.bit_damping, c.bit_radius) == (410.0, 80.0, 0.15)
     assert (plant.friction.mu_static, plant.friction.mu_dynamic) == (0.8, 0.45)
     assert plant.wob == 30e3
-    ctrl = controller_from_params(node_values(doc, CONTROLLER_FQN))
+    ctrl = registry.build(node_values(doc, CONTROLLER_FQN))
     assert isinstance(ctrl, PDController)
     assert (ctrl.gains.k1, ctrl.gains.k2, ctrl.gains.k3, ctrl.vd) == (500.0, 300.0, 200.0, 6.0)
 
@@ -90,7 +89,7 @@ def test_bad_plant_params(params, needle):
 )
 def test_bad_controller_params(params, needle):
     with pytest.raises(ConfigError, match=needle):
-        controller_from_params(params)
+        registry.build(params)
 
 
 def test_nan_in_params_file_rejected_by_the_plant():

@@ -46,7 +46,7 @@ def test_fig5_wob_steps_slow_the_bit():
     r = run("fig5_wob_steps")
     at = {t: r.bit_speed[round(t / 0.01)] for t in (199.0, 349.0, 500.0)}
     model = preset("fig5_wob_steps").plant.model()
-    pd = preset("fig5_wob_steps").controller
+    pd = preset("fig5_wob_steps").controller.build()
     for t, wob in ((199.0, 30e3), (349.0, 20e3)):
         assert at[t] == pytest.approx(pd_steady_state(model, pd, wob).speed, abs=5e-3)
     assert at[199.0] > at[349.0] > at[500.0]
@@ -68,13 +68,13 @@ def test_simulated_steady_state_equals_closed_form(law, wob):
         sc,
         duration=700.0,
         plant=replace(sc.plant, wob=wob, friction_law=law),
-        controller=replace(sc.controller, t_on=0.0),
+        controller=sc.controller.with_values({"t_on": 0.0}),
     )
     r = simulate(sc)
-    ss = pd_steady_state(sc.plant.model(), sc.controller, wob)
+    ss = pd_steady_state(sc.plant.model(), sc.controller.build(), wob)
     assert r.bit_speed[-1] == pytest.approx(ss.speed, abs=1e-6)
     assert r.table_speed[-1] == pytest.approx(ss.speed, abs=1e-6)
     assert r.table_torque[-1] == pytest.approx(ss.torque, abs=1e-3)
     assert -r.twist[-1] == pytest.approx(ss.twist, abs=1e-6)
     # The PD law has no integral action: it cannot reach vd.
-    assert ss.speed < sc.controller.vd
+    assert ss.speed < sc.controller.reference

@@ -7,7 +7,7 @@ duration: 500.0                     # s
 physics_step: 0.01                 # s, largest integration step (expo: base step)
 integrator: expo                    # exact linear part + collocated friction, multi-step
 control_mode: continuous            # law evaluated inside the integration (as the paper); or sampled
-control_period: 0.01                # s, sampled mode only
+# control_period: 0.01              # s, with control_mode: sampled (refused in continuous mode)
 controller:                         # overrides of drillstring_controller parameters
   controller: pd
   u0: 3450.0  # N·m

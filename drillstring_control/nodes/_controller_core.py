@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 from drillstring_common.measurement import Measurement
 from drillstring_common.timebase import ns_to_s, s_to_ns
-from drillstring_control.base import Controller
+from drillstring_control.base import Controller, StatefulController
 
 #: Labels of the ``controller/state`` entries, in order.
 STATE_FIELDS = ("stamp", "reference", "feedback", "error", "command", "enabled")
@@ -129,12 +129,12 @@ class ControllerCore:
         self.coupling = coupling
         self._on = controller.on_interval(math.inf)
         self._off = controller.on_interval(-math.inf)
-        if self.enabled is not None and not controller.stateless and hasattr(controller, "force"):
+        if self.enabled is not None and isinstance(controller, StatefulController):
             controller.force = self.enabled
 
     @property
     def reference(self) -> float:
-        vd = getattr(self.ctrl, "vd", None)
+        vd = self.ctrl.reference
         return math.nan if vd is None else float(vd)
 
     def on_enable(self, flag: bool) -> None:
@@ -145,13 +145,13 @@ class ControllerCore:
             self._log(logging.INFO, "controller enabled" if flag
                       else "controller disabled (open loop, u0)")
         self.enabled = flag
-        if not self.ctrl.stateless and hasattr(self.ctrl, "force"):
+        if isinstance(self.ctrl, StatefulController):
             self.ctrl.force = flag  # a stateful law keeps its state and switches itself
 
     def _active(self, t: float) -> bool:
         if self.enabled is not None:
             return self.enabled
-        if not self.ctrl.stateless and hasattr(self.ctrl, "active"):
+        if isinstance(self.ctrl, StatefulController):
             return bool(self.ctrl.active(t))
         bps = self.ctrl.breakpoints()
         return bool(bps) and t >= bps[0]

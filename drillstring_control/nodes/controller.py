@@ -31,16 +31,11 @@ from typing import Any
 
 from drillstring_common.ros import topics
 from drillstring_common.ros.node_main import Stopper, ros_node, run_node, startup
-from drillstring_common.ros.parameters import LiveConfig
+from drillstring_common.ros.parameters import LiveConfig, ParameterSpec
 from drillstring_common.ros.realtime import add_realtime_arguments
 from drillstring_common.ros.ros_args import parse_ros_args
 from drillstring_common.ros.topics import CONTROLLER_NODE
-from drillstring_control.base import CONTROLLERS
-from drillstring_control.config import (
-    controller_from_params,
-    controller_parameter_specs,
-    surface_coupling_from_params,
-)
+from drillstring_control import registry
 from drillstring_control.nodes._controller_core import (
     STATE_FIELDS,
     ControllerCore,
@@ -58,9 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
-    p.add_argument("--controller", metavar="NAME", choices=CONTROLLERS,
+    p.add_argument("--controller", metavar="NAME", choices=tuple(registry.LAWS),
                    help="control law (overrides the controller parameter): "
-                   + ", ".join(CONTROLLERS))
+                   + ", ".join(registry.LAWS))
     add_realtime_arguments(p, busy_wait_help=(
         "poll for measurements instead of sleeping on them, so no wake-up of this process "
         "sits between a measurement and its command (costs a whole CPU)"))
@@ -145,8 +140,14 @@ class ControllerNode:
 def _law(values: dict[str, Any], where: str) -> tuple[Any, tuple[float, float]]:
     """The law and the torque-sub model the parameter values describe."""
     own = {k: v for k, v in values.items() if k != "use_sim_time"}
-    return (controller_from_params(own, where=where),
-            surface_coupling_from_params(own, where=where))
+    return (registry.build(own, where=where), registry.surface_coupling(own, where=where))
+
+
+def controller_parameter_specs() -> list[ParameterSpec]:
+    """The node's declared ROS parameters: every parameter of every registered law, the
+    drive's and the torque sub's (``drillstring_control.registry.PARAMETERS``)."""
+    return [ParameterSpec(q.name, q.default, q.description, read_only=q.read_only)
+            for q in registry.PARAMETERS]
 
 
 def _body(argv: Sequence[str], stopper: Stopper) -> int:

@@ -16,12 +16,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from drillstring_control import registry
 from drillstring_sim.cli._common import EXIT_OK, run_main
 from drillstring_sim.maps.cli import STICK_SLIP_SSI, compute_map
 from drillstring_sim.maps.grid import parse_grid
 
 PROG = "drillstring-compare"
-LAWS = ("pd", "pid", "softspeed", "ztorque")
+#: Every registered closed-loop law (one with a reference speed to compare against).
+LAWS = tuple(name for name, law in registry.LAWS.items() if "vd" in law.shared)
 FIELDS = ("controller", "map_share_no_stick_slip", "fig3_ss_error_rad_s", "fig3_peak_torque_Nm",
           "fig3_settling_s", "fig5_ss_error_10kN_rad_s", "fig5_peak_torque_Nm")
 

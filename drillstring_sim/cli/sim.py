@@ -16,6 +16,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 
+from drillstring_common.errors import ParameterError
 from drillstring_sim.cli._common import EXIT_OK, run_main
 from drillstring_sim.scenario import CONTROL_MODES, load_scenario
 
@@ -53,6 +54,10 @@ def _run(args: argparse.Namespace) -> int:
         overrides["duration"] = args.duration
     if overrides:
         sc = replace(sc, **overrides)
+    if args.control_period is not None and sc.control_mode == "continuous":
+        raise ParameterError(f"--control-period {args.control_period:g}: {sc.name} runs in "
+                             "continuous control mode, where the law has no period; add "
+                             "--control-mode sampled")
     if args.physics_step is not None:
         sc = replace(sc, plant=replace(sc.plant, physics_step=args.physics_step))
     if args.output:

@@ -162,7 +162,7 @@ def run_batch(sc: Scenario, wob, vd) -> BatchResult:
     rk = _Rk4(model, wob)
     scalar = HybridStepper(model, [0.0] * (2 * nd), wob=1.0, max_step=sc.plant.physics_step,
                            method="rk4")
-    ctrl = _lanes(sc.controller, vd)
+    ctrl = _lanes(sc.controller.build(), vd)
     coupling = (model.chain.stiffness[0], model.chain.damping[0])
     x = np.zeros((lanes, 2 * nd))
     mode = np.array([classify_mode([0.0] * (2 * nd), float(w), model) for w in wob])

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from drillstring_common.errors import ConfigError
-from drillstring_control.base import CONTROLLERS
+from drillstring_control.registry import LAWS
 from drillstring_sim.cli._common import EXIT_OK, run_main
 from drillstring_sim.maps.batch import BatchResult, map_scenario, run_batch
 from drillstring_sim.maps.grid import parse_grid
@@ -34,8 +34,8 @@ STICK_SLIP_SSI = 0.5
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--controller", default="pd", choices=CONTROLLERS, metavar="NAME",
-                   help="control law: " + ", ".join(CONTROLLERS))
+    p.add_argument("--controller", default="pd", choices=tuple(LAWS), metavar="NAME",
+                   help="control law: " + ", ".join(LAWS))
     p.add_argument("--wob", default="5kN:60kN:12", help="WOB grid START:STOP:COUNT (N, kN)")
     p.add_argument("--vd", default="1:12:12", help="desired speed grid START:STOP:COUNT, rad/s")
     p.add_argument("--duration", type=float, default=200.0, metavar="S", help="run length, s")

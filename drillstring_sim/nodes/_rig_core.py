@@ -25,38 +25,20 @@ from typing import Any
 import numpy as np
 import yaml
 
-from drillstring_common.errors import ConfigError
 from drillstring_common.ros.topics import CONTROLLER_NODE, DEFAULT_NAMESPACE, PLANT_NODE
 from drillstring_common.timebase import ns_to_s_array, s_to_ns
-from drillstring_control.base import Controller
-from drillstring_control.constant import ConstantTorque
-from drillstring_control.pd import PDController
+from drillstring_control.registry import ControllerSpec
 from drillstring_sim.result import SLIP_NEG, SLIP_POS, STICK, SimResult
 from drillstring_sim.scenario import Scenario
 
 
-def controller_params(ctrl: Controller, *, t_on: float | None = None) -> dict[str, Any]:
-    """Flat ``drillstring_controller`` parameters for ``ctrl`` (``t_on`` overridden if given).
-
-    Raises
-    ------
-    ConfigError
-        For a controller class the parameter file cannot describe.
-    """
-    if isinstance(ctrl, ConstantTorque):
-        return {"controller": "constant", "u0": ctrl.u0}
-    if isinstance(ctrl, PDController):
-        return {
-            "controller": "pd",
-            "vd": ctrl.vd,
-            "u0": ctrl.u0,
-            "t_on": ctrl.t_on if t_on is None else t_on,
-            "torque_limit": 0.0 if ctrl.torque_limit is None else ctrl.torque_limit,
-            "pd.k1": ctrl.gains.k1,
-            "pd.k2": ctrl.gains.k2,
-            "pd.k3": ctrl.gains.k3,
-        }
-    raise ConfigError(f"controller {ctrl.name!r} cannot be expressed as node parameters")
+def controller_params(spec: ControllerSpec, *, t_on: float | None = None) -> dict[str, Any]:
+    """Flat ``drillstring_controller`` parameters of ``spec`` (every registered law, the drive
+    and the torque sub), with ``t_on`` overridden if given (for laws that have one)."""
+    values = spec.values()
+    if t_on is not None and spec.t_on is not None:
+        values["t_on"] = t_on
+    return values
 
 
 def _nest(flat: dict[str, Any]) -> dict[str, Any]:
@@ -122,7 +104,7 @@ class EventSchedule:
             else:
                 events.append(Event(t_ns, "wob", w))
         self.controller_t_on: float | None = None
-        t_on = getattr(sc.controller, "t_on", None)
+        t_on = sc.controller.t_on
         if t_on is not None:
             if math.isfinite(t_on) and t_on > 0:
                 self.controller_t_on = math.inf

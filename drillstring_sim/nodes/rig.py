@@ -281,10 +281,10 @@ def _report(args: argparse.Namespace, sc: Scenario, live: LiveResult, from_bag: 
 
         # the bag does not know the controller's reference: the scenario does
         result = replace(result_from_bag(args.output, namespace=args.namespace),
-                         vd=getattr(sc.controller, "vd", None))
+                         vd=sc.controller.reference)
         source = args.output
     else:
-        result = live.result(vd=getattr(sc.controller, "vd", None), meta={"scenario": sc.name})
+        result = live.result(vd=sc.controller.reference, meta={"scenario": sc.name})
         source = "what the launcher received"
     if args.plot:
         from drillstring_sim.plotting import save_overview

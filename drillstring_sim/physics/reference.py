@@ -182,7 +182,7 @@ def reference_run(
     )
     x = np.empty((len(t_grid), 2 * model.n))
     x[0] = ref.x
-    ctrl = sc.controller
+    ctrl = sc.controller.build()  # fresh: no state from another run
     wob_steps = [s_to_ns(t) for t, _ in sc.wob_schedule]
     if sc.control_mode == "continuous":
         brk = sorted({s_to_ns(t) for t in ctrl.breakpoints() if 0 <= t <= sc.duration}

@@ -8,8 +8,7 @@ import pytest
 
 from drillstring_common.errors import ParameterError, UnknownNameError
 from drillstring_common.measurement import Measurement
-from drillstring_control import ConstantTorque, PDController, PDGains
-from drillstring_control.base import get_controller_class
+from drillstring_control import ConstantTorque, PDController, PDGains, registry
 
 
 def test_pd_law_by_hand():
@@ -70,9 +69,7 @@ def test_gains_rejected():
 
 
 def test_registry():
-    from drillstring_control.base import CONTROLLERS, _registry
-
-    assert sorted(CONTROLLERS) == sorted(_registry())  # the advertised names are the real ones
-    assert get_controller_class("pd") is PDController
-    with pytest.raises(UnknownNameError, match="valid: constant, pd"):
-        get_controller_class("lqr")
+    assert registry.law_class("pd") is PDController
+    assert list(registry.LAWS) == ["pd", "constant", "pid", "softspeed", "ztorque"]
+    with pytest.raises(UnknownNameError, match="lqr.*valid: pd, constant"):
+        registry.law_class("lqr")

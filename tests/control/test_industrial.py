@@ -9,15 +9,15 @@ import pytest
 
 from drillstring_common.errors import ConfigError, ParameterError
 from drillstring_common.measurement import Measurement, SurfaceMeasurement
+from drillstring_control import registry
 from drillstring_control.actuator import Actuated
-from drillstring_control.config import controller_from_params
 from drillstring_control.pd import PDGains
 from drillstring_control.pid import PIDController
 from drillstring_control.softspeed import SoftSpeedController
-from drillstring_control.tuning import pipe_impedance, stick_slip_frequency
 from drillstring_control.ztorque import ZTorqueController
 from drillstring_sim.scenario import PRESETS, scenario_from_mapping
 from drillstring_sim.simulate import simulate
+from drillstring_sim.tuning import pipe_impedance, stick_slip_frequency
 
 M = Measurement(table_angle=2.0, bit_angle=0.5, table_speed=4.0, bit_speed=1.0, surface_torque=100.0)
 
@@ -129,13 +129,13 @@ def test_actuator_by_hand():
 
 def test_params_build_every_law_and_actuator():
     for name in ("pd", "pid", "softspeed", "ztorque", "constant"):
-        assert controller_from_params({"controller": name}).name == name
-    a = controller_from_params({"controller": "pid", "actuator.lag": 0.1, "torque_limit": 9e3})
-    assert isinstance(a, Actuated) and a.lag == 0.1 and a.torque_limit == 9e3 and a.vd == 6.0
+        assert registry.build({"controller": name}).name == name
+    a = registry.build({"controller": "pid", "actuator.lag": 0.1, "torque_limit": 9e3})
+    assert isinstance(a, Actuated) and a.lag == 0.1 and a.torque_limit == 9e3 and a.reference == 6.0
     with pytest.raises(ConfigError, match="lag"):
-        controller_from_params({"actuator.lag": -1.0})
+        registry.build({"actuator.lag": -1.0})
     with pytest.raises(ConfigError, match="pid.kd"):
-        controller_from_params({"pid.kd": 1.0})
+        registry.build({"pid.kd": 1.0})
     with pytest.raises(ConfigError, match="sampled"):
         scenario_from_mapping({"name": "x", "controller": {"controller": "pid"}})
 

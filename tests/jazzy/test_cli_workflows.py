@@ -135,7 +135,7 @@ def test_rosout_from_the_nodes(domain, start_rig):
     out, err = jazzy_env.ros2_for(6, "topic", "echo", "/rosout", "--qos-durability",
                                   "transient_local", "--qos-reliability", "reliable",
                                   "--qos-depth", "1000", "--field", "name", domain=domain)
-    names = set(re.findall(r"^(\S+)$", out, re.M)) - {"---"}
+    names = set(re.findall(r"^(\S+)$", out, re.MULTILINE)) - {"---"}
     assert {"drillstring.drillstring_plant", "drillstring.drillstring_controller"} <= names, \
         out + err
 

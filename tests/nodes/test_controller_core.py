@@ -91,16 +91,16 @@ def test_stateful_laws_in_the_node_core_reproduce_the_offline_commands(law):
     from dataclasses import replace
 
     from drillstring_common.ros.topics import CONTROLLER_FQN
-    from drillstring_control.config import controller_from_params
+    from drillstring_control import registry
     from drillstring_sim.scenario import node_values, packaged_params, preset
     from drillstring_sim.simulate import simulate
 
     params = {**node_values(packaged_params(), CONTROLLER_FQN), "controller": law}
     base = preset("fig3_pd")
     sc = replace(base.with_overrides(duration=40.0, control_mode="sampled"),
-                 controller=controller_from_params(params))
+                 controller=registry.build(params))
     r = simulate(sc)
-    core = ControllerCore(controller_from_params(params), coupling=(700.0, 150.0))
+    core = ControllerCore(registry.build(params), coupling=(700.0, 150.0))
     got = [
         core.step(float(t), measurement_from_joint_state(p, v, core.coupling)).command
         for t, p, v in zip(r.t, r.position, r.velocity)

@@ -10,8 +10,8 @@ import pytest
 
 from drillstring_common.ros.params_file import load_params
 from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
-from drillstring_control import ConstantTorque, PDController, PDGains
-from drillstring_control.config import controller_from_params
+from drillstring_control import ConstantTorque, PDController, PDGains, registry
+from drillstring_control.registry import ControllerSpec
 from drillstring_sim.nodes._rig_core import (
     EventSchedule,
     LiveResult,
@@ -29,18 +29,19 @@ def test_params_file_round_trip_is_exact(tmp_path):
                   safe_torque=-0.1, friction_law="karnopp_coulomb")
     ctrl = PDController(PDGains(500.1, 300.2, 200.3), vd=5.9, u0=3450.5, t_on=33.0,
                         torque_limit=9000.0)
-    f = write_params_file(tmp_path / "p.yaml", plant_params(cfg), controller_params(ctrl))
+    spec = ControllerSpec.of(ctrl)
+    f = write_params_file(tmp_path / "p.yaml", plant_params(cfg), controller_params(spec))
     doc = load_params(f)
     assert plant_config_from_params(node_values(doc, PLANT_FQN)) == cfg
-    assert controller_from_params(node_values(doc, CONTROLLER_FQN)) == ctrl
+    assert registry.build(node_values(doc, CONTROLLER_FQN)) == ctrl
     # keyed by the nodes' names in the namespace given: another rig's nodes take nothing
-    g = write_params_file(tmp_path / "q.yaml", plant_params(cfg), controller_params(ctrl), "/rig2")
+    g = write_params_file(tmp_path / "q.yaml", plant_params(cfg), controller_params(spec), "/rig2")
     assert node_values(load_params(g), PLANT_FQN) == {}
     assert plant_config_from_params(node_values(load_params(g), "/rig2/drillstring_plant")) == cfg
-    inf = controller_from_params(controller_params(ctrl, t_on=math.inf))
+    inf = registry.build(controller_params(spec, t_on=math.inf))
     assert inf == replace(ctrl, t_on=math.inf)
     const = ConstantTorque(1.5)
-    assert controller_from_params(controller_params(const)) == const
+    assert registry.build(controller_params(ControllerSpec.of(const))) == const
 
 
 def test_event_schedule_hands_out_events_one_sample_ahead():

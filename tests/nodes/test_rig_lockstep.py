@@ -109,3 +109,26 @@ def test_recorded_bag_equals_offline_sampled(h, tmp_path):
     assert np.array_equal(got.bit_torque, r.bit_torque)
     assert np.array_equal(got.drive_torque, r.drive_torque)
     assert fig.stat().st_size > 0 and "peak bit speed" in cp.stdout
+
+
+LAW_SCENARIO = """\
+name: law_{law}
+description: {law} on at 5 s, behind a drive with lag, WOB 30 -> 20 kN at 12 s
+duration: 20.0
+physics_step: 0.01
+control_mode: sampled
+control_period: 0.01
+controller: {{controller: {law}, u0: 3450.0, t_on: 5.0, actuator.lag: {lag}}}
+wob_schedule: [[12.0, 20000.0]]
+"""
+
+
+@pytest.mark.parametrize(("law", "lag"), [("pid", 0.0), ("softspeed", 0.0), ("ztorque", 0.0),
+                                          ("pd", 0.05)])
+def test_every_law_and_the_drive_run_on_the_rig_as_offline(h, tmp_path, law, lag):
+    # the launcher once refused all but pd and constant ("cannot be expressed as node
+    # parameters"): every registered law goes through the params file, state and all
+    path = tmp_path / f"{law}.yaml"
+    path.write_text(LAW_SCENARIO.format(law=law, lag=lag))
+    _cp, live = run_rig(h, tmp_path, str(path), "-q")
+    assert_same(live, offline(str(path)))

@@ -210,8 +210,8 @@ def test_saturated_pd_falls_back_in_simulate():
     """A torque limit makes the PD law non-affine: simulate still runs expo, on rk4 steps
     from the switch on, and agrees with the rk4 integrator."""
     sc = preset("fig3_pd").with_overrides(duration=40.0)
-    sc = replace(sc, controller=replace(sc.controller, torque_limit=5000.0))
-    assert sc.controller.affine_law(40.0, 4) is None
+    sc = replace(sc, controller=sc.controller.with_values({"torque_limit": 5000.0}))
+    assert sc.controller.build().affine_law(40.0, 4) is None
     ours = simulate(sc)
     rk = simulate(replace(sc, plant=replace(sc.plant, integrator="rk4")))
     assert ours.meta["n_fallback"] >= 700  # every base step after the switch at 33 s
@@ -263,13 +263,13 @@ def test_off_grid_breakpoint():
     switch on its own, records the grid on either side with the right branch of the law,
     and agrees with the reference, which integrates up to the switch exactly."""
     sc = preset("fig3_pd").with_overrides(duration=30.0)
-    sc = replace(sc, controller=replace(sc.controller, t_on=10.005))
+    sc = replace(sc, controller=sc.controller.with_values({"t_on": 10.005}))
     _, x_ref = reference_run(sc, rtol=1e-12, atol=1e-12)
     r = simulate(sc)
     assert np.max(np.abs(r.bit_speed - x_ref[:, -1])) < 2e-8
     assert r.table_torque[1000] == 3450.0  # t = 10.00 s: before the switch
     m = Measurement.from_state(list(r.position[1001]) + list(r.velocity[1001]))
-    assert r.table_torque[1001] == pytest.approx(sc.controller.law(m), abs=1e-9)
+    assert r.table_torque[1001] == pytest.approx(sc.controller.build().law(m), abs=1e-9)
 
 
 def test_result_does_not_depend_on_the_cache(paper_model):
@@ -305,7 +305,7 @@ def test_plant_core_per_period_equals_simulate_sampled():
     sc = preset("fig3_pd").with_overrides(control_mode="sampled", duration=45.0)
     r = simulate(sc)
     plant = PlantCore(sc.plant)
-    ctrl = sc.controller
+    ctrl = sc.controller.build()
     for k in range(len(r.t)):
         x = plant.state
         assert x == r.position[k].tolist() + r.velocity[k].tolist()

@@ -152,7 +152,8 @@ def test_replayed_joint_states_into_a_fresh_controller_reproduce_the_commands(
         f"last {got[-3:]} vs {want[-3:]}; controller: {ctrl.stderr[-1500:]}")
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
     t_on = round((sc.controller.t_on - 30) / sc.plant.publish_period)  # index of 33 s
-    assert np.all(want[:t_on] == sc.controller.u0) and np.all(want[t_on:] != sc.controller.u0)
+    u0 = sc.controller.values()["u0"]
+    assert np.all(want[:t_on] == u0) and np.all(want[t_on:] != u0)
 
 
 def test_plot_and_metrics_commands_on_an_offline_bag(sim_bag, tmp_path):
