@@ -61,6 +61,14 @@ def test_tuning_rules_by_hand():
     s = SoftSpeedController()
     assert s.kp == 1400.0
     assert s.ki == pytest.approx(910.0 * stick_slip_frequency() ** 2, rel=1e-6)
+    # the laws' defaults are numbers (the laws know no chain): exactly the paper chain's tuning
+    from drillstring_control import softspeed, ztorque
+    from drillstring_sim.physics.params import paper_chain
+
+    assert softspeed.PIPE_IMPEDANCE == round(pipe_impedance(), 6)
+    assert softspeed.TABLE_INERTIA_TIMES_WS2 == round(
+        paper_chain().inertia[0] * stick_slip_frequency() ** 2, 6)
+    assert ztorque.TWO_OVER_WS == round(2.0 / stick_slip_frequency(), 6)
 
 
 def test_softspeed_by_hand():
