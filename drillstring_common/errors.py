@@ -37,3 +37,15 @@ class TransportError(DrillStringError, RuntimeError):
 
 class BagError(DrillStringError, OSError):
     """A bag (MCAP) file could not be written or read."""
+
+
+class StartupError(DrillStringError, ValueError):
+    """A node cannot start: bad parameter, file or argument (exit status 2)."""
+
+
+class NodeFailed(DrillStringError, RuntimeError):
+    """A node of the rig could not start or failed (the launcher's children)."""
+
+
+class BagRecoveryWarning(UserWarning):
+    """A bag had no usable summary (truncated recording); part of it may have been dropped."""

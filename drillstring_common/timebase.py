@@ -8,14 +8,27 @@ from __future__ import annotations
 
 import math
 
+from drillstring_common.errors import ParameterError
+
 NS_PER_S = 1_000_000_000
 
 
 def s_to_ns(t: float) -> int:
-    """Seconds to integer nanoseconds (rounded to nearest)."""
+    """Seconds to integer nanoseconds, rounded to the nearest (half to even).
+
+    The whole seconds are split off first: ``t - floor(t)`` is exact in binary floating
+    point, so only the fraction's product is rounded, and a time since the epoch keeps its
+    nanoseconds (``t * 1e9`` alone would round them to a multiple of 256 ns there).
+
+    Raises
+    ------
+    ParameterError
+        If ``t`` is NaN or infinite.
+    """
     if not math.isfinite(t):
-        raise ValueError(f"time {t!r} s is not finite")
-    return round(t * NS_PER_S)
+        raise ParameterError(f"time {t!r} s is not finite")
+    sec = math.floor(t)
+    return int(sec) * NS_PER_S + round((t - sec) * NS_PER_S)
 
 
 def ns_to_s(t_ns: int) -> float:
@@ -45,24 +58,23 @@ def ns_to_s_array(t_ns):
 def s_to_ns_array(t):
     """Vectorised :func:`s_to_ns` on a float array: the same integers, element by element.
 
-    ``np.rint`` rounds half to even as ``round`` does, and is exact here: a float64 of
-    magnitude >= 2**52 is already an integer.
+    ``np.rint`` rounds half to even as ``round`` does.
 
     Raises
     ------
-    ValueError
+    ParameterError
         If a time is not finite or does not fit int64 nanoseconds, naming the first one.
     """
     import numpy as np
 
     t = np.asarray(t, dtype=np.float64)
-    ns = np.rint(t * NS_PER_S)
-    bad = ~(np.abs(ns) < 2.0**63)  # also catches NaN and inf
+    bad = ~(np.abs(t) < 9.2e9)  # int64 ns reach 9.22e9 s; also catches NaN and inf
     if bad.any():
         first = float(t[bad][0])
         rule = "is not finite" if not math.isfinite(first) else "does not fit int64 ns"
-        raise ValueError(f"time {first!r} s {rule}")
-    return ns.astype(np.int64)
+        raise ParameterError(f"time {first!r} s {rule}")
+    sec = np.floor(t)
+    return sec.astype(np.int64) * NS_PER_S + np.rint((t - sec) * NS_PER_S).astype(np.int64)
 
 
 def ns_to_stamp_array(t_ns):

@@ -5,9 +5,9 @@ numbers come out of an offline run and of a bag recorded from the live rig.
 All quantities are SI (s, rad/s, N·m); times are absolute sample times of the
 result (``r.t``), not offsets from its start.
 
-Every function validates the result first (:func:`check_result`) and raises
-:class:`~drillstring_common.errors.ParameterError` (a ``ValueError``) naming the
-offending argument when the result or an option is unusable.
+A :class:`SimResult` is checked once, when it is made; the functions here check their own
+options and raise :class:`~drillstring_common.errors.ParameterError` (a ``ValueError``)
+naming the offending one.
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from drillstring_sim.result import STICK, SimResult
 
 __all__ = [
     "Metrics",
-    "check_result",
     "count_stick_phases",
     "final_speeds",
     "peak_bit_speed",
@@ -40,54 +39,6 @@ __all__ = [
 # admits nanosecond-rounded bag timestamps.
 _DT_RTOL = 1e-6
 _DT_ATOL = 2e-9
-
-
-def check_result(r: SimResult) -> None:
-    """Check that ``r`` is a usable, self-consistent result.
-
-    Parameters
-    ----------
-    r : SimResult
-        The result to check.
-
-    Raises
-    ------
-    ParameterError
-        If ``r.t`` is empty, not 1-D, not finite or not strictly increasing; if an array's length
-        differs from ``len(r.t)``; if ``velocity``/``position`` are not ``(n, N)`` with the same
-        shape and ``N == len(disk_names)``; or if ``velocity`` is not finite.
-    """
-    t = np.asarray(r.t)
-    if t.ndim != 1:
-        raise ParameterError(f"r.t must be 1-D, got shape {t.shape}")
-    n = t.shape[0]
-    if n == 0:
-        raise ParameterError("r.t is empty: a result needs at least one sample")
-    if not np.all(np.isfinite(t)):
-        raise ParameterError("r.t contains non-finite sample times")
-    if n > 1 and not np.all(np.diff(t) > 0):
-        raise ParameterError("r.t must be strictly increasing")
-    vel = np.asarray(r.velocity)
-    pos = np.asarray(r.position)
-    if vel.ndim != 2 or vel.shape[0] != n or vel.shape[1] < 1:
-        raise ParameterError(f"r.velocity must have shape ({n}, N) with N >= 1, got {vel.shape}")
-    if pos.shape != vel.shape:
-        raise ParameterError(
-            f"r.position has shape {pos.shape} but r.velocity has shape {vel.shape}"
-        )
-    if len(r.disk_names) != vel.shape[1]:
-        raise ParameterError(
-            f"r.disk_names has {len(r.disk_names)} names but r.velocity has {vel.shape[1]} columns"
-        )
-    for name in ("table_torque", "bit_torque", "wob", "mode", "drive_torque"):
-        value = getattr(r, name, None)
-        if value is None and name == "drive_torque":  # optional field
-            continue
-        a = np.asarray(value)
-        if a.shape != (n,):
-            raise ParameterError(f"r.{name} must have shape ({n},) like r.t, got {a.shape}")
-    if not np.all(np.isfinite(vel)):
-        raise ParameterError("r.velocity contains non-finite values")
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -162,7 +113,6 @@ def peak_bit_speed(r: SimResult, t_from: float | None = None, t_to: float | None
     float, rad/s
         ``max(r.bit_speed)`` over the span (the paper's "bit peak ≈ 3.5 rad/s" of Fig. 2).
     """
-    check_result(r)
     return float(np.max(r.bit_speed[_span(r, t_from, t_to)]))
 
 
@@ -176,7 +126,6 @@ def peak_torque(r: SimResult, t_from: float | None = None, t_to: float | None = 
     float, N·m
         ``max(|r.table_torque|)`` over the span (the paper's ≈ 8.5 kN·m of Fig. 3b).
     """
-    check_result(r)
     return float(np.max(np.abs(np.asarray(r.table_torque)[_span(r, t_from, t_to)])))
 
 
@@ -195,7 +144,6 @@ def final_speeds(r: SimResult, window_s: float = 10.0) -> tuple[float, float]:
     -------
     (table, bit) : tuple of float, rad/s
     """
-    check_result(r)
     window_s = _check_window("window_s", window_s, r)
     s = _span(r, float(r.t[-1]) - window_s, None)
     return float(np.mean(r.table_speed[s])), float(np.mean(r.bit_speed[s]))
@@ -249,7 +197,6 @@ def settling_time(
     float, s
         Settling time, or ``NaN`` if the error never settles.
     """
-    check_result(r)
     tol = _check_positive("tol", tol)
     hold_s = float(hold_s)
     if not math.isfinite(hold_s) or hold_s < 0:
@@ -296,7 +243,6 @@ def steady_state_error(r: SimResult, window_s: float = 10.0) -> float:
     ParameterError
         If ``r.vd`` is None.
     """
-    check_result(r)
     if r.vd is None:
         raise ParameterError(
             "r.vd is None: steady_state_error needs the controller's desired speed vd"
@@ -350,7 +296,6 @@ def severity_index(r: SimResult, window_s: float = 20.0) -> tuple[np.ndarray, np
         If sampling is not uniform, or ``window_s`` is shorter than a sample period or longer
         than the run.
     """
-    check_result(r)
     window_s = _check_window("window_s", window_s, r)
     dt = _uniform_dt(r)
     n = len(r.t)
@@ -394,7 +339,6 @@ def stick_phases(r: SimResult, speed_tol: float | None = None) -> list[tuple[flo
     list of (float, float), s
         Phases in time order.
     """
-    check_result(r)
     if speed_tol is None:
         stuck = np.asarray(r.mode) == STICK
     else:
@@ -530,7 +474,6 @@ def summary(
     -------
     Metrics
     """
-    check_result(r)
     w_table, w_bit = final_speeds(r, final_window_s)
     _, ssi = severity_index(r, severity_window_s)
     return Metrics(

@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from drillstring_common.errors import ParameterError
-from drillstring_sim.metrics import check_result
 from drillstring_sim.result import SimResult
 
 if TYPE_CHECKING:
@@ -96,7 +95,6 @@ def plot_speeds(r: SimResult, ax: Axes | None = None) -> SpeedsPlot:
         ``(ax, table, bit, vd)``; the lines' data are ``(r.t, r.table_speed)`` and
         ``(r.t, r.bit_speed)`` in s and rad/s; ``vd`` is the dotted desired-speed line.
     """
-    check_result(r)
     ax = _axes(ax)
     (table,) = ax.plot(r.t, r.table_speed, "r--", label="rotary table $\\dot\\varphi_t$")
     (bit,) = ax.plot(r.t, r.bit_speed, "k-", label="bit $\\dot\\varphi_b$")
@@ -117,7 +115,6 @@ def plot_torque(r: SimResult, ax: Axes | None = None) -> LinePlot:
     LinePlot
         ``(ax, line)``; the line's data are ``(r.t, r.table_torque / 1e3)`` in s and kN·m.
     """
-    check_result(r)
     ax = _axes(ax)
     (line,) = ax.plot(r.t, np.asarray(r.table_torque) / 1e3, "b-", label="table torque $u$")
     ax.set_xlabel(TIME_LABEL)
@@ -133,7 +130,6 @@ def plot_wob(r: SimResult, ax: Axes | None = None) -> LinePlot:
     LinePlot
         ``(ax, line)``; the line's data are ``(r.t, r.wob / 1e3)`` in s and kN.
     """
-    check_result(r)
     ax = _axes(ax)
     (line,) = ax.plot(r.t, np.asarray(r.wob) / 1e3, "g-", drawstyle="steps-post", label="WOB")
     ax.set_xlabel(TIME_LABEL)
@@ -169,7 +165,6 @@ def plot_phase_plane(
         ``(ax, lines, levels)``. With one level (or ``color_by_wob=False``) the single line's
         data are exactly ``(r.twist, r.bit_speed)`` in rad and rad/s.
     """
-    check_result(r)
     ax = _axes(ax)
     x = np.asarray(r.twist, dtype=float)
     y = np.asarray(r.bit_speed, dtype=float)
@@ -203,7 +198,6 @@ def plot_phase_plane(
 
 def bit_acceleration(r: SimResult) -> np.ndarray:
     """Numerical bit angular acceleration, rad/s² (second-order ``numpy.gradient`` in ``r.t``)."""
-    check_result(r)
     if len(r.t) < 2:
         raise ParameterError("r.t needs at least two samples to differentiate the bit speed")
     return np.gradient(np.asarray(r.bit_speed, dtype=float), np.asarray(r.t, dtype=float))
@@ -245,7 +239,6 @@ def plot_overview(r: SimResult, fig: Figure | None = None) -> Figure:
     Figure
         ``fig.axes`` is ``[speeds, torque, wob, phase plane]``.
     """
-    check_result(r)
     if fig is None:
         from matplotlib.figure import Figure
 

@@ -1,5 +1,7 @@
 """Results as data: what an offline run returns and what a recorded bag reads back as.
 
+A :class:`SimResult` is checked once, when it is made (:func:`check_result`).
+
 Metrics (``drillstring_sim.metrics``) and figures (``drillstring_sim.plotting``)
 take a :class:`SimResult`, so they apply equally to an offline run and to a
 bag recorded from the live rig.
@@ -11,9 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drillstring_common.errors import ParameterError
 from drillstring_sim.physics.model import SLIP_NEG, SLIP_POS, STICK
 
-__all__ = ["SLIP_NEG", "SLIP_POS", "STICK", "SimResult"]
+__all__ = ["SLIP_NEG", "SLIP_POS", "STICK", "SimResult", "check_result"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,9 @@ class SimResult:
     meta: dict = field(default_factory=dict)
     drive_torque: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        check_result(self)
+
     @property
     def table_speed(self) -> np.ndarray:
         """Rotary-table angular velocity, rad/s."""
@@ -75,3 +81,51 @@ class SimResult:
     def twist(self) -> np.ndarray:
         """Bit minus table angle ``φb − φt``, rad (the paper's phase-plane abscissa)."""
         return self.position[:, -1] - self.position[:, 0]
+
+
+def check_result(r: SimResult) -> None:
+    """Check that ``r`` is a usable, self-consistent result.
+
+    Parameters
+    ----------
+    r : SimResult
+        The result to check.
+
+    Raises
+    ------
+    ParameterError
+        If ``r.t`` is empty, not 1-D, not finite or not strictly increasing; if an array's length
+        differs from ``len(r.t)``; if ``velocity``/``position`` are not ``(n, N)`` with the same
+        shape and ``N == len(disk_names)``; or if ``velocity`` is not finite.
+    """
+    t = np.asarray(r.t)
+    if t.ndim != 1:
+        raise ParameterError(f"r.t must be 1-D, got shape {t.shape}")
+    n = t.shape[0]
+    if n == 0:
+        raise ParameterError("r.t is empty: a result needs at least one sample")
+    if not np.all(np.isfinite(t)):
+        raise ParameterError("r.t contains non-finite sample times")
+    if n > 1 and not np.all(np.diff(t) > 0):
+        raise ParameterError("r.t must be strictly increasing")
+    vel = np.asarray(r.velocity)
+    pos = np.asarray(r.position)
+    if vel.ndim != 2 or vel.shape[0] != n or vel.shape[1] < 1:
+        raise ParameterError(f"r.velocity must have shape ({n}, N) with N >= 1, got {vel.shape}")
+    if pos.shape != vel.shape:
+        raise ParameterError(
+            f"r.position has shape {pos.shape} but r.velocity has shape {vel.shape}"
+        )
+    if len(r.disk_names) != vel.shape[1]:
+        raise ParameterError(
+            f"r.disk_names has {len(r.disk_names)} names but r.velocity has {vel.shape[1]} columns"
+        )
+    for name in ("table_torque", "bit_torque", "wob", "mode", "drive_torque"):
+        value = getattr(r, name, None)
+        if value is None and name == "drive_torque":  # optional field
+            continue
+        a = np.asarray(value)
+        if a.shape != (n,):
+            raise ParameterError(f"r.{name} must have shape ({n},) like r.t, got {a.shape}")
+    if not np.all(np.isfinite(vel)):
+        raise ParameterError("r.velocity contains non-finite values")

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
+from drillstring_common.errors import ParameterError
 from drillstring_control.pd import PDController
 from drillstring_sim.physics.model import DrillStringModel
 
@@ -51,7 +52,7 @@ def pd_steady_state(model: DrillStringModel, ctrl: PDController, wob: float) -> 
     hi = max(1.0, 4.0 * abs(ctrl.vd))
     lo = 1e-12
     if residual(lo) * residual(hi) > 0:
-        raise ValueError(
+        raise ParameterError(
             f"no sliding steady state in (0, {hi}] rad/s for vd = {ctrl.vd}, WOB = {wob} N"
         )
     w = brentq(residual, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200)

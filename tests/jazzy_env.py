@@ -87,7 +87,7 @@ def ros2(*args: str, domain: int, timeout: float = 30.0, rmw: str = "rmw_cyclone
     """Run ``ros2 ARGS`` to the end; ``check``: a non-zero status fails the test, with output."""
     try:
         p = subprocess.run(["ros2", *args], env=env(domain, rmw), capture_output=True,
-                           text=True, timeout=timeout)
+                           text=True, timeout=timeout, check=False)
     except subprocess.TimeoutExpired as e:
         raise AssertionError(f"ros2 {' '.join(args)} did not finish within {timeout} s; "
                              f"output so far: {e.stdout!r} {e.stderr!r}") from None

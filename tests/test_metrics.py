@@ -61,10 +61,12 @@ def grid(t_end: float, dt: float) -> np.ndarray:
 # ------------------------------------------------------------------------------------------
 
 
+# A result is checked once, when it is made: every metric and plot then trusts it.
+
+
 def test_empty_result_rejected():
-    r = make_result(np.zeros(0), np.zeros(0))
     with pytest.raises(ValueError, match="empty"):
-        M.peak_bit_speed(r)
+        make_result(np.zeros(0), np.zeros(0))
 
 
 @pytest.mark.parametrize("field", ["table_torque", "bit_torque", "wob", "mode", "drive_torque"])
@@ -72,23 +74,21 @@ def test_mismatched_lengths_rejected(field):
     r = make_result(grid(1.0, 0.1), 1.0)
     r = dataclasses.replace(r, drive_torque=np.asarray(r.table_torque))
     M.summary(r, final_window_s=0.5, severity_window_s=0.5)  # consistent: accepted
-    bad = dataclasses.replace(r, **{field: np.asarray(getattr(r, field))[:-1]})
     with pytest.raises(ValueError, match=f"r.{field}"):
-        M.summary(bad)
+        dataclasses.replace(r, **{field: np.asarray(getattr(r, field))[:-1]})
 
 
 def test_position_velocity_shape_mismatch_rejected():
     r = make_result(grid(1.0, 0.1), 1.0)
     with pytest.raises(ValueError, match="r.position"):
-        M.peak_torque(dataclasses.replace(r, position=r.position[:-1]))
+        dataclasses.replace(r, position=r.position[:-1])
     with pytest.raises(ValueError, match="r.velocity"):
-        M.peak_torque(dataclasses.replace(r, velocity=r.velocity[:-1], position=r.position[:-1]))
+        dataclasses.replace(r, velocity=r.velocity[:-1], position=r.position[:-1])
 
 
 def test_non_increasing_time_rejected():
-    r = make_result(np.array([0.0, 1.0, 1.0, 2.0]), 1.0)
     with pytest.raises(ValueError, match="strictly increasing"):
-        M.peak_bit_speed(r)
+        make_result(np.array([0.0, 1.0, 1.0, 2.0]), 1.0)
 
 
 @pytest.mark.parametrize(

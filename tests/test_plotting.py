@@ -133,10 +133,9 @@ def test_overview_has_four_panels_and_reuses_fig(r):
     assert len(fig.axes) == 4  # cleared, not stacked
 
 
-def test_plots_reject_bad_results(r):
-    bad = dataclasses.replace(r, wob=r.wob[:-3])
+def test_a_bad_result_cannot_be_made_so_no_plot_sees_one(r):
     with pytest.raises(ValueError, match="r.wob"):
-        P.plot_speeds(bad)
+        dataclasses.replace(r, wob=r.wob[:-3])
 
 
 def test_save_overview_writes_png_atomically(r, tmp_path):

@@ -26,11 +26,11 @@ from functools import cache
 from typing import TYPE_CHECKING, Any
 
 from drillstring_common.errors import ParameterError
+from drillstring_common.ros import cdr
 
 if TYPE_CHECKING:
     from drillstring_common.ros import msgs
 
-_LE_HEADER = b"\x00\x01\x00\x00"
 _U32 = {"<": struct.Struct("<I"), ">": struct.Struct(">I")}
 _STAMP = {"<": struct.Struct("<iI"), ">": struct.Struct(">iI")}
 _F64 = {"<": struct.Struct("<d"), ">": struct.Struct(">d")}
@@ -75,7 +75,7 @@ def _put_doubles(out: bytearray, values: Any) -> int:
 
 
 def _encode_float64(msg: msgs.Float64) -> bytes:
-    return _LE_HEADER + _F64_LE.pack(msg.data)
+    return cdr.LE_HEADER + _F64_LE.pack(msg.data)
 
 
 def _put_joint_state(
@@ -94,7 +94,7 @@ def _put_joint_state(
 
 def _encode_joint_state(msg: msgs.JointState) -> bytes:
     header = msg.header
-    out = bytearray(_LE_HEADER)
+    out = bytearray(cdr.LE_HEADER)
     _put_joint_state(out, header.stamp.sec, header.stamp.nanosec, header.frame_id, msg.name,
                      msg.position, msg.velocity, msg.effort)
     return bytes(out)
@@ -180,7 +180,7 @@ class JointStateLayout:
                 raise ParameterError(f"joint name or frame_id {what!r}: must be a string")
         self.frame_id = frame_id
         n = len(self.names)
-        out = bytearray(_LE_HEADER)
+        out = bytearray(cdr.LE_HEADER)
         offsets = _put_joint_state(out, 0, 0, frame_id, self.names, [0.0] * n, [0.0] * n,
                                    [0.0] * n)
         #: Bytes per serialized sample, header included.
@@ -190,7 +190,7 @@ class JointStateLayout:
         self._dtype = np.dtype({
             "names": ["sec", "nanosec", *arrays],
             "formats": ["<i4", "<u4", *[("<f8", (n,))] * len(arrays)],
-            "offsets": [len(_LE_HEADER), len(_LE_HEADER) + 4, *offsets[: len(arrays)]],
+            "offsets": [len(cdr.LE_HEADER), len(cdr.LE_HEADER) + 4, *offsets[: len(arrays)]],
             "itemsize": self.size,
         })
 
@@ -246,9 +246,9 @@ def encode_float64_array(values: Any) -> Any:
     a = np.asarray(values, dtype=np.float64)
     if a.ndim != 1:
         raise ParameterError(f"Float64 values of shape {a.shape}: must be one-dimensional")
-    out = np.empty((len(a), len(_LE_HEADER) + 8), dtype=np.uint8)
-    out[:, : len(_LE_HEADER)] = np.frombuffer(_LE_HEADER, dtype=np.uint8)
-    out[:, len(_LE_HEADER):] = a.astype("<f8").reshape(-1, 1).view(np.uint8)
+    out = np.empty((len(a), len(cdr.LE_HEADER) + 8), dtype=np.uint8)
+    out[:, : len(cdr.LE_HEADER)] = np.frombuffer(cdr.LE_HEADER, dtype=np.uint8)
+    out[:, len(cdr.LE_HEADER):] = a.astype("<f8").reshape(-1, 1).view(np.uint8)
     return out
 
 
@@ -374,10 +374,9 @@ def decode(type_name: str, data: bytes | bytearray | memoryview) -> Any:
     if fast is None:
         return _msgs().decode(type_name, data)
     raw = bytes(data)
-    if len(raw) < 4 or raw[0] != 0 or raw[1] not in (0, 1):
-        return _msgs().decode(type_name, raw)  # the reference words the header errors
+    order = cdr.byte_order(raw, f"{type_name} data")
     try:
-        return fast(_Reader(raw, "<" if raw[1] == 1 else ">"))
+        return fast(_Reader(raw, order))
     except ParameterError as exc:
         raise ParameterError(f"{type_name} data of {len(raw)} bytes is malformed CDR: {exc}") from None
     except UnicodeDecodeError as exc:

@@ -35,8 +35,8 @@ from cyclonedds.idl._support import Endianness
 from cyclonedds.idl.annotations import final
 
 from drillstring_common.errors import ParameterError, UnknownNameError
-from drillstring_common.ros import typesupport
-from drillstring_common.timebase import NS_PER_S, ns_to_s
+from drillstring_common.ros import cdr, typesupport
+from drillstring_common.timebase import NS_PER_S, ns_to_s, s_to_ns
 
 _INT32_MIN, _INT32_MAX = -(2**31), 2**31 - 1
 
@@ -199,23 +199,6 @@ def encode(msg: IdlStruct) -> bytes:
         ) from exc
 
 
-def check_classic_cdr(data: bytes | bytearray | memoryview, what: str) -> None:
-    """Raise ParameterError unless ``data`` starts with a classic CDR (XCDR1) header.
-
-    The one check of the encapsulation header: ``00 01`` (little endian) or ``00 00`` (big
-    endian), then two option bytes.
-    """
-    if len(data) < 4:
-        raise ParameterError(
-            f"{what}: {len(data)} bytes, needs at least the 4-byte CDR header"
-        )
-    if data[0] != 0 or data[1] not in (0, 1):
-        raise ParameterError(
-            f"{what}: encapsulation {bytes(data[:2]).hex()}: only classic CDR (XCDR1) is "
-            "accepted, a classic CDR header is 0001 (little endian) or 0000 (big endian)"
-        )
-
-
 def decode(type_name: str, data: bytes | bytearray | memoryview) -> IdlStruct:
     """Deserialize classic CDR bytes (with their 4-byte encapsulation header).
 
@@ -236,7 +219,7 @@ def decode(type_name: str, data: bytes | bytearray | memoryview) -> IdlStruct:
     """
     cls = message_class(type_name)
     raw = bytes(data)
-    check_classic_cdr(raw, f"{type_name} data")
+    cdr.byte_order(raw, f"{type_name} data")
     try:
         return cls.deserialize(raw)
     except Exception as exc:  # struct.error, IndexError, UnicodeDecodeError, ...
@@ -265,34 +248,21 @@ def stamp_from_ns(t_ns: int) -> Any:
 
 
 def stamp(t_seconds: float) -> Any:
-    """``Time`` from seconds, rounded to the nearest nanosecond.
+    """``Time`` from seconds: :func:`~drillstring_common.timebase.s_to_ns` (the one s -> ns
+    conversion, to the nearest nanosecond) then :func:`stamp_from_ns`.
 
     ``nanosec`` is always in [0, 1e9): ``stamp(-0.25)`` is ``Time(sec=-1, nanosec=750000000)``,
-    as ROS represents negative times. A fraction that rounds up to a whole second carries
-    into ``sec``.
-
-    Parameters
-    ----------
-    t_seconds : float
-        Time in s (sim time or seconds since the epoch).
+    as ROS represents negative times.
 
     Raises
     ------
     ParameterError
         If ``t_seconds`` is NaN or infinite, or ``sec`` would fall outside int32.
     """
-    if not math.isfinite(t_seconds):
+    if isinstance(t_seconds, bool) or not isinstance(t_seconds, (int, float)) \
+            or not math.isfinite(t_seconds):
         raise ParameterError(f"time {t_seconds!r} s: must be finite")
-    sec = math.floor(t_seconds)
-    # t - floor(t) is exact in binary floating point, so only the final rounding loses anything
-    nanosec = round((t_seconds - sec) * NS_PER_S)
-    if nanosec >= NS_PER_S:
-        sec, nanosec = sec + 1, nanosec - NS_PER_S
-    if not _INT32_MIN <= sec <= _INT32_MAX:
-        raise ParameterError(
-            f"time {t_seconds!r} s: seconds {sec} outside builtin_interfaces/Time int32 range"
-        )
-    return Time(sec=int(sec), nanosec=int(nanosec))  # noqa: F821 (generated above)
+    return stamp_from_ns(s_to_ns(t_seconds))
 
 
 def to_nanoseconds(t: Any) -> int:

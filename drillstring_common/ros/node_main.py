@@ -18,14 +18,10 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from drillstring_common.errors import DrillStringError
+from drillstring_common.errors import DrillStringError, StartupError
 from drillstring_common.ros.ros_args import RosArgs
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
-
-
-class StartupError(DrillStringError, ValueError):
-    """A node cannot start: bad parameter, file or argument (exit status 2)."""
 
 
 class Stopper:

@@ -140,7 +140,7 @@ OnChange = Callable[[dict[str, Value]], None]
 
 def _type_word(t: int) -> str:
     # rclpy's reason names the enum members: 'Type.DOUBLE'
-    return f"Type.{[k for k, v in _ENUM.items() if v == t][0]}"
+    return f"Type.{next(k for k, v in _ENUM.items() if v == t)}"
 
 
 _ENUM = {"NOT_SET": NOT_SET, "BOOL": BOOL, "INTEGER": INTEGER, "DOUBLE": DOUBLE,
@@ -261,12 +261,11 @@ class ParameterTable:
 
         recursive = not prefixes and depth == 0
         for name in self.values:
-            if not recursive:
-                if not (not prefixes and shallow(name)) and not any(
-                        name == p or (name.startswith(p + SEPARATOR)
-                                      and (depth == 0 or shallow(name[len(p) + 1:])))
-                        for p in prefixes):
-                    continue
+            if not recursive and not (not prefixes and shallow(name)) and not any(
+                    name == p or (name.startswith(p + SEPARATOR)
+                                  and (depth == 0 or shallow(name[len(p) + 1:])))
+                    for p in prefixes):
+                continue
             out_names.append(name)
             cut = name.rfind(SEPARATOR)
             if cut != -1 and name[:cut] not in out_prefixes:

@@ -61,7 +61,7 @@ def _strtol(text: str) -> int | None:
         return None
     sign, body = m.groups()
     if body[:2] in ("0x", "0X"):
-        v = int(body[2:], 16)
+        v = int(body, 16)
     elif body[0] == "0":
         v = int(body, 8)
     else:

@@ -23,7 +23,7 @@ from functools import cache
 from typing import Any
 
 from drillstring_common.errors import ParameterError, TransportError
-from drillstring_common.ros import codec, msgs
+from drillstring_common.ros import cdr, codec, msgs
 from drillstring_common.ros import qos as rig_qos
 from drillstring_common.ros.parameters import USE_SIM_TIME, OnChange, OnSet, ParameterSpec, Value
 from drillstring_common.ros.qos import QosProfile
@@ -125,7 +125,7 @@ class RclpyPublisher(Publisher):
 
     def publish_raw(self, data: bytes) -> None:
         """Send already-serialized classic CDR (header included), e.g. bytes from a bag."""
-        msgs.check_classic_cdr(data, f"raw sample for {self.topic!r}")
+        cdr.byte_order(data, f"raw sample for {self.topic!r}")
         if self._closed:
             raise TransportError(f"publisher on {self.topic!r} is closed")
         self._pub.publish(bytes(data))
@@ -238,7 +238,7 @@ class RclpySubscription(Subscription):
                 self._seen.clear()
         try:
             if self._raw:
-                msgs.check_classic_cdr(data, f"sample on {self.topic!r}")
+                cdr.byte_order(data, f"sample on {self.topic!r}")
                 msg = RawSample(bytes(data), source_ns)
             else:
                 msg = codec.decode(self.type_name, data)

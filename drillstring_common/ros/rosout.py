@@ -81,7 +81,7 @@ class RosoutHandler(logging.Handler):
                 stamp=m.stamp_from_ns(self._now_ns()), level=severity(record.levelno)[1],
                 name=record.name, msg=record.getMessage(), file=record.pathname,
                 function=record.funcName or "", line=max(0, record.lineno or 0)))
-        except Exception:  # a closing transport must not turn a log line into a crash
+        except Exception:  # noqa: BLE001 (a closing transport must not turn a log line into a crash)
             self.handleError(record)
 
 
@@ -108,7 +108,7 @@ class RclpyLogHandler(logging.Handler):
                 log.info(text)
             else:
                 log.debug(text)
-        except Exception:
+        except Exception:  # noqa: BLE001 (logging reports its own failures: handleError)
             self.handleError(record)
 
 

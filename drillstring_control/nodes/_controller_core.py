@@ -20,6 +20,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
 from drillstring_common.timebase import ns_to_s, s_to_ns
 from drillstring_control.base import Controller, StatefulController
@@ -68,17 +69,17 @@ def measurement_from_joint_state(position: Sequence[float], velocity: Sequence[f
         If the arrays have fewer than 2 joints, different lengths, or non-finite values.
     """
     if len(position) < 2 or len(position) != len(velocity):
-        raise ValueError(
+        raise ParameterError(
             f"joint_states needs >= 2 joints with as many velocities, got {len(position)} "
             f"positions and {len(velocity)} velocities"
         )
     m = Measurement(position[0], position[-1], velocity[0], velocity[-1])
     if not all(math.isfinite(v) for v in m[:4]):
-        raise ValueError(f"joint_states has non-finite table/bit values {tuple(m[:4])}")
+        raise ParameterError(f"joint_states has non-finite table/bit values {tuple(m[:4])}")
     if coupling is not None:
         tq = coupling[0] * (position[0] - position[1]) + coupling[1] * (velocity[0] - velocity[1])
         if not math.isfinite(tq):
-            raise ValueError(f"joint_states gives a non-finite surface torque {tq!r}")
+            raise ParameterError(f"joint_states gives a non-finite surface torque {tq!r}")
         m = m._replace(surface_torque=tq)
     return m
 

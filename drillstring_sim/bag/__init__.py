@@ -17,7 +17,6 @@ _EXPORTS = {
     "BagWriter": "writer",
     "BagInfo": "reader",
     "BagMessage": "reader",
-    "BagRecoveryWarning": "reader",
     "RepairReport": "reader",
     "TopicInfo": "reader",
     "open_bag": "reader",
@@ -34,7 +33,6 @@ __all__ = [
     "BagBlockWriter",
     "BagInfo",
     "BagMessage",
-    "BagRecoveryWarning",
     "BagWriter",
     "OfferedQos",
     "RepairReport",
@@ -55,7 +53,6 @@ if TYPE_CHECKING:
     from drillstring_sim.bag.reader import (
         BagInfo,
         BagMessage,
-        BagRecoveryWarning,
         RepairReport,
         TopicInfo,
         open_bag,

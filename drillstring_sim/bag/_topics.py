@@ -8,17 +8,14 @@ QoS returns the same channel; with another type or QoS it is an error.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable, Mapping
 from typing import Protocol
 
 from drillstring_common.errors import BagError, ParameterError, UnknownNameError
+from drillstring_common.ros.names import validate_full_topic_name
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.typesupport import msgdef, schema_name, type_hash
 from drillstring_sim.bag.qos_yaml import dump_offered_qos
-
-#: Fully qualified ROS 2 topic name: ``/token(/token)*``, tokens not starting with a digit.
-_TOPIC_RE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)+$")
 
 
 class McapSink(Protocol):
@@ -43,10 +40,7 @@ def topic_entry(
     UnknownNameError
         If ``type_name`` is not a known message type.
     """
-    if not isinstance(topic, str) or not _TOPIC_RE.match(topic) or "__" in topic:
-        raise ParameterError(
-            f"topic {topic!r}: must be a fully qualified ROS name like '/ns/name'"
-        )
+    validate_full_topic_name(topic)  # rcl's rules, as ros2 bag record has them
     profiles = [qos] if isinstance(qos, QosProfile) else list(qos)
     for p in profiles:
         if not isinstance(p, QosProfile):

@@ -27,13 +27,13 @@ from typing import IO, TYPE_CHECKING
 import numpy as np
 
 from drillstring_common.errors import BagError, ParameterError
+from drillstring_common.ros import cdr
 from drillstring_common.ros.qos import QosProfile
 from drillstring_sim.bag import rosbag2_metadata
 from drillstring_sim.bag._chunks import ChunkedMcap, fill_message_head, message_dtype
 from drillstring_sim.bag._target import BagTarget
 from drillstring_sim.bag._topics import TopicTable, topic_entry
 from drillstring_sim.bag.writer import (
-    _CDR_HEADERS,
     LIBRARY,
     Compression,
     _uint,
@@ -337,15 +337,5 @@ def _payload(values: object, n: int, mask: np.ndarray | None, topic: str) -> np.
             f"payloads for {topic} of shape {a.shape} and dtype {a.dtype}: must be ({n}, L) "
             "uint8, one serialized message of L >= 4 bytes per row"
         )
-    bad = np.ones(n, dtype=bool)
-    for h in _CDR_HEADERS:
-        bad &= (a[:, 0] != h[0]) | (a[:, 1] != h[1])
-    if mask is not None:
-        bad &= mask
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise ParameterError(
-            f"data for {topic}: must start with a classic CDR header (00 00 or 00 01 ..), "
-            f"got {a[k, :4].tobytes().hex(' ')} in row {k}"
-        )
+    cdr.check_rows(a, f"data for {topic}", mask)
     return a

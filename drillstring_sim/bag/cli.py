@@ -21,9 +21,9 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from drillstring_common.errors import DrillStringError
+from drillstring_common.errors import BagRecoveryWarning, DrillStringError
 from drillstring_sim.bag.export import export_csv
-from drillstring_sim.bag.reader import BagInfo, BagRecoveryWarning, open_bag, repair
+from drillstring_sim.bag.reader import BagInfo, open_bag, repair
 
 if TYPE_CHECKING:
     from drillstring_sim.metrics import Metrics

@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from drillstring_common.errors import BagError
+from drillstring_common.errors import BagError, BagRecoveryWarning
 from drillstring_sim.bag._decode import decode, stamp_ns
-from drillstring_sim.bag.reader import BagRecoveryWarning, open_bag, read_bag
+from drillstring_sim.bag.reader import open_bag, read_bag
 
 _TIME_TYPES = ("builtin_interfaces/msg/Time", "builtin_interfaces/msg/Duration")
 

@@ -4,7 +4,7 @@ A complete file (footer, summary, statistics) is read through ``mcap``'s ``Seeki
 chunk CRC validation, plus a check of the summary CRC. A file without a usable summary (a
 recording killed mid-write) is scanned record by record up to its last complete record
 (:mod:`drillstring_sim.bag._scan`); every complete, CRC-valid chunk is used, the rest is dropped
-and reported with a :class:`BagRecoveryWarning`. :func:`repair` rewrites such a file whole.
+and reported with a :class:`~drillstring_common.errors.BagRecoveryWarning`. :func:`repair` rewrites such a file whole.
 
 Message payloads stay CDR bytes here; decoding lives in :mod:`drillstring_sim.bag._decode`.
 """
@@ -26,7 +26,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import CRCValidationError
 
-from drillstring_common.errors import BagError
+from drillstring_common.errors import BagError, BagRecoveryWarning
 from drillstring_sim.bag._scan import (
     Layout,
     ScanCounts,
@@ -39,10 +39,6 @@ from drillstring_sim.bag._scan import (
 )
 from drillstring_sim.bag.qos_yaml import OfferedQos, parse_offered_qos
 from drillstring_sim.bag.writer import BagWriter, Compression
-
-
-class BagRecoveryWarning(UserWarning):
-    """A bag had no usable summary (truncated recording); part of it may have been dropped."""
 
 
 class BagMessage(NamedTuple):

@@ -40,6 +40,7 @@ from typing import IO, TYPE_CHECKING, Literal
 from mcap.writer import CompressionType, IndexType, Writer
 
 from drillstring_common.errors import BagError, ParameterError
+from drillstring_common.ros import cdr
 from drillstring_common.ros.qos import QosProfile
 from drillstring_sim.bag import rosbag2_metadata
 from drillstring_sim.bag._target import BagTarget
@@ -55,8 +56,6 @@ _COMPRESSION = {
     "lz4": CompressionType.LZ4,
     "none": CompressionType.NONE,
 }
-#: Classic CDR (XCDR1) encapsulation ids: big and little endian. Jazzy RMWs speak only these.
-_CDR_HEADERS = (b"\x00\x00", b"\x00\x01")
 _U64 = 2**64
 
 
@@ -255,12 +254,7 @@ class BagWriter:
         channel_id = self._topics.channel_id(topic)
         if not isinstance(data, (bytes, bytearray, memoryview)):
             raise ParameterError(f"data for {topic}: must be bytes, got {type(data).__name__}")
-        header = bytes(data[:2])
-        if len(data) < 4 or header not in _CDR_HEADERS:
-            raise ParameterError(
-                f"data for {topic}: must start with a classic CDR header (00 00 or 00 01 ..), "
-                f"got {bytes(data[:4]).hex(' ') or 'nothing'}"
-            )
+        cdr.byte_order(data, f"data for {topic}")
         log_time = _time(log_time_ns, "log_time_ns")
         publish_time = log_time if publish_time_ns is None else _time(
             publish_time_ns, "publish_time_ns"

@@ -14,6 +14,7 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
+from drillstring_common.errors import ParameterError
 from drillstring_sim.cli._common import EXIT_OK, run_main
 
 PROG = "drillstring-plot"
@@ -34,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from drillstring_sim.bag.reader import BagRecoveryWarning
+    from drillstring_common.errors import BagRecoveryWarning
     from drillstring_sim.bag.to_result import result_from_bag
     from drillstring_sim.plotting import save_overview
 
@@ -43,7 +44,7 @@ def _run(args: argparse.Namespace) -> int:
         raise OSError(f"cannot write {str(args.output)!r}: directory {str(out_dir)!r} "
                       "does not exist")
     if not args.dpi > 0:
-        raise ValueError(f"--dpi {args.dpi!r}: must be > 0")
+        raise ParameterError(f"--dpi {args.dpi!r}: must be > 0")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", BagRecoveryWarning)
         result = result_from_bag(args.bag, namespace=args.namespace)

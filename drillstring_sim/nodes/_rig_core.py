@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from drillstring_common.errors import NodeFailed
 from drillstring_common.ros.topics import CONTROLLER_NODE, DEFAULT_NAMESPACE, PLANT_NODE
 from drillstring_common.timebase import ns_to_s_array, s_to_ns
 from drillstring_control.registry import ControllerSpec
@@ -162,7 +163,7 @@ class LiveResult:
         """The collected run; samples without a command show the drive torque."""
         n = len(self.t_ns)
         if n == 0:
-            raise ValueError("no joint_states received")
+            raise NodeFailed("no joint_states received")
         eff = np.asarray(self.effort, dtype=float)
         cmd = eff[:, 0].copy()
         m = min(n, len(self.commands))

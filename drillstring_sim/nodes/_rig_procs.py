@@ -13,17 +13,13 @@ import threading
 import time
 from typing import Any
 
-from drillstring_common.errors import DrillStringError
+from drillstring_common.errors import NodeFailed
 
 RECORDER_MODULE = "drillstring_sim.nodes.recorder"
 #: Grace period for a node to exit after SIGTERM/SIGINT (s).
 STOP_TIMEOUT_S = 15.0
 #: Time given to the recorder to take the last messages before it is stopped (s).
 RECORDER_DRAIN_S = 0.5
-
-
-class NodeFailed(DrillStringError, RuntimeError):
-    """A node of the rig could not start or failed."""
 
 
 def _forward(stream: Any, prefix: str, lines: queue.Queue | None) -> None:

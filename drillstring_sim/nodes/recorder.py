@@ -57,9 +57,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 from drillstring_common.errors import BagError, ParameterError, UnknownNameError
+from drillstring_common.ros import cdr
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.topics import ALL_TOPICS, CLOCK_TOPIC, DEFAULT_NAMESPACE, TopicSpec
-from drillstring_common.timebase import stamp_to_ns
+from drillstring_common.timebase import NS_PER_S, stamp_to_ns
 from drillstring_sim.cli._common import run_main
 
 PROG = "drillstring-record"
@@ -72,7 +73,6 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 _STAMPED = frozenset(
     {"sensor_msgs/msg/JointState", "diagnostic_msgs/msg/DiagnosticArray", "rosgraph_msgs/msg/Clock"}
 )
-_LE, _BE = struct.Struct("<iI"), struct.Struct(">iI")
 #: Wall time without a new /clock after which held messages are written anyway, s.
 CLOCK_HOLD_S = 0.1
 #: Poll period of the take loop, s. The readers keep every sample (KEEP_ALL) meanwhile, so
@@ -93,8 +93,11 @@ def stamp_of(type_name: str, data: bytes) -> int | None:
     """
     if type_name not in _STAMPED or len(data) < 12:
         return None
-    sec, nanosec = (_LE if data[1] == 1 else _BE).unpack_from(data, 4)
-    if sec < 0 or nanosec >= 1_000_000_000:
+    order = cdr.BYTE_ORDER.get(bytes(data[:2]))
+    if order is None:
+        return None
+    sec, nanosec = struct.unpack_from(order + "iI", data, 4)
+    if sec < 0 or nanosec >= NS_PER_S:
         return None
     return stamp_to_ns(sec, nanosec)
 

@@ -16,15 +16,9 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
+from drillstring_common.errors import ParameterError, StartupError
 from drillstring_common.ros import topics
-from drillstring_common.ros.node_main import (
-    EXIT_FAILED,
-    StartupError,
-    Stopper,
-    ros_node,
-    run_node,
-    startup,
-)
+from drillstring_common.ros.node_main import EXIT_FAILED, Stopper, ros_node, run_node, startup
 from drillstring_common.ros.ros_args import parse_ros_args
 
 PROG = "drillstring-wob"
@@ -50,18 +44,18 @@ def parse_wob(text: str) -> float:
     """
     m = _VALUE.match(text)
     if not m:
-        raise ValueError(f"WOB {text!r}: expected a number with an optional unit N, kN or MN "
+        raise ParameterError(f"WOB {text!r}: expected a number with an optional unit N, kN or MN "
                          "(e.g. 20kN, 20000)")
     number, unit = m.groups()
     if unit not in UNITS:
-        raise ValueError(f"WOB {text!r}: unknown unit {unit!r}; use N, kN or MN")
+        raise ParameterError(f"WOB {text!r}: unknown unit {unit!r}; use N, kN or MN")
     value = float(number) * UNITS[unit]
     if math.isnan(value):
-        raise ValueError(f"WOB {text!r}: NaN is not a weight")
+        raise ParameterError(f"WOB {text!r}: NaN is not a weight")
     if math.isinf(value):
-        raise ValueError(f"WOB {text!r}: must be finite")
+        raise ParameterError(f"WOB {text!r}: must be finite")
     if value < 0:
-        raise ValueError(f"WOB {text!r}: must be >= 0 N")
+        raise ParameterError(f"WOB {text!r}: must be >= 0 N")
     return value + 0.0  # -0.0 -> 0.0
 
 

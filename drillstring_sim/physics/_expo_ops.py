@@ -24,6 +24,7 @@ from functools import cache
 import numpy as np
 import scipy.linalg
 
+from drillstring_common.errors import ParameterError
 from drillstring_sim.physics.model import DrillStringModel
 
 #: Fine block length (base steps).
@@ -100,7 +101,7 @@ def nodes_for(j: int, m_max: int) -> np.ndarray:
         nodes = np.rint(theta * j).astype(int)
         if len(set(nodes.tolist())) == m:
             return nodes
-    raise ValueError(f"{j} base steps are too few to collocate")
+    raise ParameterError(f"{j} base steps are too few to collocate")
 
 
 @cache

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drillstring_common.errors import ParameterError
 from drillstring_sim.physics.friction import (
     DEFAULT_FRICTION_LAW,
     FrictionParams,
@@ -69,7 +70,7 @@ class DrillStringModel:
 def pack(phi: Sequence[float], omega: Sequence[float]) -> list[float]:
     """Angles (rad) and speeds (rad/s), table first, into a state vector."""
     if len(phi) != len(omega):
-        raise ValueError(f"phi has {len(phi)} values, omega {len(omega)}: must be equal")
+        raise ParameterError(f"phi has {len(phi)} values, omega {len(omega)}: must be equal")
     return [float(v) for v in phi] + [float(v) for v in omega]
 
 

@@ -254,7 +254,7 @@ def test_topic_registration_rules_are_bagwriters():
     assert bag.add_topic("/a", F64, DEFAULT) == 1  # idempotent
     with pytest.raises(BagError, match="already registered"):
         bag.add_topic("/a", F64, LATCHED)
-    with pytest.raises(ParameterError, match="fully qualified"):
+    with pytest.raises(ParameterError, match="must be absolute"):
         bag.add_topic("a", F64, DEFAULT)
     with pytest.raises(UnknownNameError):
         bag.add_topic("/c", "std_msgs/msg/Nope", DEFAULT)

@@ -18,8 +18,8 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
 import drillstring_sim.bag
-from drillstring_common.errors import BagError
-from drillstring_sim.bag.reader import BagRecoveryWarning, open_bag, read_bag, repair
+from drillstring_common.errors import BagError, BagRecoveryWarning
+from drillstring_sim.bag.reader import open_bag, read_bag, repair
 
 REPO = Path(drillstring_sim.bag.__file__).resolve().parents[2]
 

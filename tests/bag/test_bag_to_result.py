@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from drillstring_common.errors import BagError, ParameterError
+from drillstring_common.errors import BagError, BagRecoveryWarning, ParameterError
 from drillstring_common.ros.qos import LATCHED, SENSOR_DATA
-from drillstring_sim.bag.reader import BagRecoveryWarning
 from drillstring_sim.bag.to_result import result_from_bag
 from drillstring_sim.bag.writer import BagWriter
 from drillstring_sim.result import SLIP_NEG, SLIP_POS, STICK

@@ -220,7 +220,8 @@ def test_flush_interval_none_and_zero(cdr):
         assert _summary(buf.getvalue()).statistics.chunk_count == n_chunks
 
 
-@pytest.mark.parametrize("topic", ["a", "/a/", "/1a", "/a b", "/a__b", "", "//a"])
+# rcl's rules (rclpy's validate_full_topic_name accepts /a__b, so the bag writer does too)
+@pytest.mark.parametrize("topic", ["a", "/a/", "/1a", "/a b", "", "//a"])
 def test_bad_topic_names(topic):
     with BagWriter(io.BytesIO()) as bag, pytest.raises(ParameterError, match="topic"):
         bag.add_topic(topic, F64, DEFAULT)
@@ -231,7 +232,7 @@ def test_bad_topic_names(topic):
     [
         (b"", "CDR header"),
         (b"\x00\x01\x00", "CDR header"),
-        (b"\x00\x07\x00\x00" + bytes(8), "CDR header"),  # XCDR2: Jazzy RMWs would drop it
+        (b"\x00\x07\x00\x00" + bytes(8), "classic CDR .XCDR1. header"),  # XCDR2: Jazzy drops it
         ("text", "must be bytes"),
     ],
 )

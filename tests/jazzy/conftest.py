@@ -82,7 +82,7 @@ class Watch:
 
     def diagnostics(self) -> list[dict[str, str]]:
         """Plant status values received so far, oldest first."""
-        return [dict((kv.key, kv.value) for kv in m.status[0].values)
+        return [{kv.key: kv.value for kv in m.status[0].values}
                 for m in self.seen.get("/diagnostics", []) if m.status]
 
     def close(self) -> None:

@@ -46,7 +46,7 @@ def wait_nodes(domain, *names, timeout=30.0):
 
 
 def test_graph_node_list_info_topics_and_types(domain, start_rig):
-    plant, ctrl = start_rig()
+    start_rig()
     out = wait_nodes(domain, PLANT, CONTROLLER)
     assert out.split().count(PLANT) == 1
     info = ros2(domain, "node", "info", PLANT, "--no-daemon", "--spin-time", "2").stdout

@@ -77,7 +77,7 @@ def theirs(argv: list[str], tmp_path, domain: int) -> dict:
     script = tmp_path / "probe.py"
     script.write_text(PROBE)
     p = subprocess.run(["/usr/bin/python3", str(script), *argv], env=jazzy_env.env(domain),
-                       capture_output=True, text=True, timeout=60, cwd=tmp_path)
+                       capture_output=True, text=True, timeout=60, cwd=tmp_path, check=False)
     lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
     assert lines, p.stdout + p.stderr
     return json.loads(lines[-1])

@@ -23,8 +23,9 @@ from mcap_ros2.reader import read_ros2_messages
 from rec_helpers import child_env, recorder_args, start_publisher
 from rosbags.highlevel import AnyReader
 
+from drillstring_common.errors import BagRecoveryWarning
 from drillstring_common.ros import msgs
-from drillstring_sim.bag import BagRecoveryWarning, open_bag, read_bag
+from drillstring_sim.bag import open_bag, read_bag
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(90)]
 

@@ -632,7 +632,7 @@ def test_raw_publish_and_raw_subscription_keep_the_bytes(ros, local):
     local.spin_until(time.monotonic() + 0.3)
     assert [s.data for s in raw_got] == [data + bytes(3), bytes.fromhex("0001000000000000")]
     assert all(t0 - 10**9 < s.source_timestamp_ns < time.time_ns() + 10**9 for s in raw_got)
-    with pytest.raises(ParameterError, match="classic CDR header"):
+    with pytest.raises(ParameterError, match="classic CDR .XCDR1. header"):
         pub.publish_raw(bytes.fromhex("00070000") + bytes(4))
 
 

@@ -268,7 +268,7 @@ def test_decode_accepts_big_endian_classic_cdr():
     ("data", "rule"),
     [
         (b"\x00\x01", "at least the 4-byte CDR header"),
-        (bytes.fromhex("00070000") + bytes(8), "only classic CDR (XCDR1)"),  # XCDR2 LE
+        (bytes.fromhex("00070000") + bytes(8), "a classic CDR .XCDR1. header"),  # XCDR2 LE
         (bytes.fromhex("00010000") + bytes(3), "malformed CDR"),
     ],
 )

@@ -15,7 +15,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 
 from drillstring_common.errors import ParameterError, TransportError
-from drillstring_common.ros import codec, msgs, names
+from drillstring_common.ros import cdr, codec, msgs, names
 from drillstring_common.ros.dds._discovery import gid_of
 from drillstring_common.ros.dds._qos import endpoint_qos
 from drillstring_common.ros.dds._raw import take_raw, write_raw
@@ -70,7 +70,7 @@ class DdsPublisher(Publisher):
         TransportError
             If the publisher is closed or Cyclone rejects the sample.
         """
-        msgs.check_classic_cdr(data, f"raw sample for {self.topic!r}")
+        cdr.byte_order(data, f"raw sample for {self.topic!r}")
         if self._closed:
             raise TransportError(f"publisher on {self.topic!r} is closed")
         write_raw(self._writer._ref, data)
@@ -161,7 +161,7 @@ class DdsSubscription(Subscription):
                 continue
             try:
                 if self._raw:
-                    msgs.check_classic_cdr(data, f"sample on {self.topic!r}")
+                    cdr.byte_order(data, f"sample on {self.topic!r}")
                     msg = RawSample(data, source_ns)
                 else:
                     msg = codec.decode(self.type_name, data)

@@ -30,7 +30,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 
 from drillstring_common.errors import ParameterError, TransportError
-from drillstring_common.ros import msgs, names
+from drillstring_common.ros import cdr, msgs, names
 from drillstring_common.ros.dds._discovery import gid_of
 from drillstring_common.ros.dds._pubsub import delete_entity
 from drillstring_common.ros.dds._qos import endpoint_qos
@@ -69,7 +69,7 @@ def split_request(data: bytes, what: str) -> tuple[bytes, bytes]:
     ParameterError
         Not classic CDR, or shorter than the header.
     """
-    msgs.check_classic_cdr(data, what)
+    cdr.byte_order(data, what)
     if len(data) < 20:
         raise ParameterError(f"{what}: {len(data)} bytes, shorter than the 16-byte request header")
     return bytes(data[4:20]), bytes(data[:4]) + bytes(data[20:])
@@ -80,7 +80,7 @@ def _user_data(endpoint: Any) -> str:
         for policy in endpoint.qos:
             if type(policy).__name__ == "Userdata":
                 return policy.data.decode("ascii", "replace")
-    except Exception:  # an endpoint that went away meanwhile
+    except Exception:  # noqa: BLE001, S110 (an endpoint that went away meanwhile: no data)
         pass
     return ""
 
