@@ -1,10 +1,7 @@
-"""What every rig node's ``main()`` shares: exit codes, signals, its ROS node and logging.
+"""A rig node's ROS side of ``main()``: its transport, its ROS node, its logging.
 
-- start-up errors (bad parameters, files, arguments) are one line on stderr and status 2;
-- SIGINT / SIGTERM ask the node to stop; it finishes its current step and exits 0;
-- run-time failures are one line on stderr and status 1.
-
-:func:`ros_node` opens the transport with the process's ``--ros-args`` and creates the node in
+Exit statuses, the stop flag and start-up errors are those of every executable
+(:mod:`drillstring_common.cli`). :func:`ros_node` opens the transport with the process's ``--ros-args`` and creates the node in
 it: remaps, parameter overrides and the logging switches apply as rcl applies them, and the
 node's logger (ROS console format, ``/rosout``, the log file) is the one to log with.
 """
@@ -13,38 +10,12 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import signal
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any
 
-from drillstring_common.errors import DrillStringError, StartupError
+from drillstring_common.cli import Stopper, startup
 from drillstring_common.ros.ros_args import RosArgs
-
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
-
-
-class Stopper:
-    """A stop flag set by SIGINT/SIGTERM; wakes the transport's spin when set."""
-
-    def __init__(self) -> None:
-        self.stopped = False
-        self._wake: list[Callable[[], None]] = []
-
-    def on_stop(self, wake: Callable[[], None]) -> None:
-        """Call ``wake()`` (e.g. ``transport.interrupt``) when a stop is requested."""
-        self._wake.append(wake)
-
-    def stop(self, *_: object) -> None:
-        self.stopped = True
-        for wake in self._wake:
-            with contextlib.suppress(Exception):  # a closed transport must not break the handler
-                wake()
-
-    def install(self) -> None:
-        """Route SIGINT and SIGTERM to :meth:`stop` (main thread only)."""
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self.stop)
 
 
 def setup_logging(name: str, ros_args: RosArgs | None = None) -> logging.Logger:
@@ -66,32 +37,21 @@ def setup_logging(name: str, ros_args: RosArgs | None = None) -> logging.Logger:
     return log
 
 
-def run_node(prog: str, body: Callable[[Stopper], int]) -> int:
-    """Run ``body(stopper)`` with the rig's exit-status conventions."""
-    stopper = Stopper()
-    stopper.install()
-    try:
-        return body(stopper)
-    except StartupError as e:
-        print(f"{prog}: error: {e}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        return EXIT_OK
-    except DrillStringError as e:
-        if stopper.stopped:  # e.g. rclpy's context shut down by the same signal
-            return EXIT_OK
-        print(f"{prog}: error: {e}", file=sys.stderr)
-        return EXIT_FAILED
+def node_ros_args(argv: Sequence[str], name: str) -> RosArgs:
+    """The ``--ros-args`` of a node with no parameters of its own (recorder, replay): rcl's
+    rules, and overrides may name ``use_sim_time`` only (a typo is bad input)."""
+    from drillstring_common.ros.names import fully_qualified_node_name
+    from drillstring_common.ros.parameter_services import split_overrides
+    from drillstring_common.ros.parameters import USE_SIM_TIME
+    from drillstring_common.ros.ros_args import parse_ros_args
 
+    def parse() -> RosArgs:
+        ra = parse_ros_args(argv)
+        fqn = fully_qualified_node_name(ra.namespace("/", name), ra.node_name(name))
+        split_overrides(ra, fqn, [USE_SIM_TIME])
+        return ra
 
-def startup(fn: Callable[[], Any]) -> Any:
-    """Run a start-up step; any project or value error becomes a :class:`StartupError`."""
-    try:
-        return fn()
-    except StartupError:
-        raise
-    except (DrillStringError, ValueError, OSError) as e:
-        raise StartupError(str(e)) from None
+    return startup(parse)
 
 
 @contextlib.contextmanager

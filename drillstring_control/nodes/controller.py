@@ -29,8 +29,9 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from drillstring_common.cli import Stopper, run_node, startup
 from drillstring_common.ros import topics
-from drillstring_common.ros.node_main import Stopper, ros_node, run_node, startup
+from drillstring_common.ros.node_main import ros_node
 from drillstring_common.ros.parameters import LiveConfig, ParameterSpec
 from drillstring_common.ros.realtime import add_realtime_arguments
 from drillstring_common.ros.ros_args import parse_ros_args

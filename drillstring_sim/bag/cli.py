@@ -21,7 +21,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from drillstring_common.errors import BagRecoveryWarning, DrillStringError
+from drillstring_common.cli import run_main, startup
+from drillstring_common.errors import BagError, BagRecoveryWarning
 from drillstring_sim.bag.export import export_csv
 from drillstring_sim.bag.reader import BagInfo, open_bag, repair
 
@@ -33,20 +34,16 @@ PROG = "drillstring-bag"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``drillstring-bag``; returns the exit status (0 ok, 2 bad input)."""
-    parser = _parser()
-    args = parser.parse_args(argv)
-    try:
+    """Entry point of ``drillstring-bag``: 0 ok, 1 failed writing, 2 bad input (a bag that
+    cannot be read, a bad option), 130 interrupted."""
+
+    def body(args: argparse.Namespace) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("always", BagRecoveryWarning)
             warnings.showwarning = _show_warning
             return args.func(args)
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
-    except (DrillStringError, OSError) as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+
+    return run_main(PROG, body, _parser(), argv)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -90,11 +87,12 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    print(format_info(open_bag(args.bag)))
+    print(format_info(startup(lambda: open_bag(args.bag))))
     return 0
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    startup(lambda: open_bag(args.bag))  # a bag that cannot be read is bad input
     for path in export_csv(args.bag, args.csv, args.topics):
         print(path)
     return 0
@@ -102,6 +100,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 def _cmd_repair(args: argparse.Namespace) -> int:
     dst = args.output or args.src.with_name(f"{args.src.stem}.repaired.mcap")
+    startup(lambda: _readable(args.src))
     report = repair(args.src, dst)
     state = "data section complete" if report.data_complete else (
         f"dropped {report.dropped_bytes} trailing bytes"
@@ -117,7 +116,7 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
 
     from drillstring_sim.bag.to_result import result_from_bag
 
-    result = result_from_bag(args.bag, namespace=args.namespace)
+    result = startup(lambda: result_from_bag(args.bag, namespace=args.namespace))
     summary = metrics_summary(result, t_from=args.t_from)
     if args.json:
         print(json.dumps({"bag": str(args.bag), "samples": len(result.t),
@@ -127,6 +126,21 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
         print(f"WOB from {result.meta['wob_source']}")
         print(summary.format_table())
     return 0
+
+
+def _readable(path: Path) -> None:
+    """A repair source: an MCAP file (its content past the header may be damaged: that is
+    what repair is for)."""
+    from drillstring_sim.bag._scan import bag_file, check_profile, read_header
+
+    f = bag_file(path)
+    try:
+        with open(f, "rb") as fh:
+            check_profile(read_header(fh, f)[0].profile, f)
+    except OSError as exc:
+        if isinstance(exc, BagError):
+            raise
+        raise BagError(f"cannot open bag {str(path)!r}: {exc.strerror or exc}") from None
 
 
 def metrics_summary(result: SimResult, t_from: float = 0.0) -> Metrics:

@@ -16,8 +16,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from drillstring_common.cli import EXIT_OK, run_main
 from drillstring_control import registry
-from drillstring_sim.cli._common import EXIT_OK, run_main
 from drillstring_sim.maps.cli import STICK_SLIP_SSI, compute_map
 from drillstring_sim.maps.grid import parse_grid
 

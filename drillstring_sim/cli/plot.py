@@ -14,8 +14,8 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from drillstring_common.errors import ParameterError
-from drillstring_sim.cli._common import EXIT_OK, run_main
+from drillstring_common.cli import EXIT_OK, run_main, startup
+from drillstring_common.errors import ParameterError, StartupError
 
 PROG = "drillstring-plot"
 
@@ -41,13 +41,13 @@ def _run(args: argparse.Namespace) -> int:
 
     out_dir = args.output.resolve().parent
     if not out_dir.is_dir():
-        raise OSError(f"cannot write {str(args.output)!r}: directory {str(out_dir)!r} "
-                      "does not exist")
+        raise StartupError(f"cannot write {str(args.output)!r}: directory {str(out_dir)!r} "
+                           "does not exist")
     if not args.dpi > 0:
         raise ParameterError(f"--dpi {args.dpi!r}: must be > 0")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", BagRecoveryWarning)
-        result = result_from_bag(args.bag, namespace=args.namespace)
+        result = startup(lambda: result_from_bag(args.bag, namespace=args.namespace))
     for w in caught:
         print(f"{PROG}: warning: {w.message}", file=sys.stderr)
     import matplotlib

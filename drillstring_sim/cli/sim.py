@@ -16,8 +16,8 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 
+from drillstring_common.cli import EXIT_OK, run_main, startup
 from drillstring_common.errors import ParameterError
-from drillstring_sim.cli._common import EXIT_OK, run_main
 from drillstring_sim.scenario import CONTROL_MODES, load_scenario
 
 PROG = "drillstring-sim"
@@ -60,10 +60,9 @@ def _run(args: argparse.Namespace) -> int:
                              "--control-mode sampled")
     if args.physics_step is not None:
         sc = replace(sc, plant=replace(sc.plant, physics_step=args.physics_step))
-    if args.output:
-        _check_writable(args.output)
-    if args.plot:
-        _check_writable(args.plot)
+    for out in (args.output, args.plot):
+        if out:
+            startup(lambda out=out: _check_writable(out))
     t0 = time.perf_counter()
     result = simulate(sc)
     t_sim = time.perf_counter() - t0

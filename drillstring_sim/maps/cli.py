@@ -19,9 +19,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from drillstring_common.cli import EXIT_OK, run_main
 from drillstring_common.errors import ConfigError
 from drillstring_control.registry import LAWS
-from drillstring_sim.cli._common import EXIT_OK, run_main
 from drillstring_sim.maps.batch import BatchResult, map_scenario, run_batch
 from drillstring_sim.maps.grid import parse_grid
 

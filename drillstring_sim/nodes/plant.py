@@ -26,11 +26,12 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from drillstring_common.cli import Stopper, run_node, startup
 from drillstring_common.errors import StartupError
 from drillstring_common.ros import topics
 from drillstring_common.ros.clock import TIME_MODES, PacedClock, check_rate
 from drillstring_common.ros.latency import LatencyHistogram
-from drillstring_common.ros.node_main import Stopper, ros_node, run_node, startup
+from drillstring_common.ros.node_main import ros_node
 from drillstring_common.ros.parameters import LiveConfig
 from drillstring_common.ros.realtime import add_realtime_arguments
 from drillstring_common.ros.ros_args import parse_ros_args

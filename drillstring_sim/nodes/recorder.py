@@ -47,7 +47,6 @@ from __future__ import annotations
 
 import argparse
 import bisect
-import signal
 import struct
 import sys
 import time
@@ -56,17 +55,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from drillstring_common.errors import BagError, ParameterError, UnknownNameError
+from drillstring_common.cli import EXIT_FAILED, EXIT_OK, Stopper, run_node, startup
+from drillstring_common.errors import BagError, ParameterError, StartupError, UnknownNameError
 from drillstring_common.ros import cdr
+from drillstring_common.ros.node_main import node_ros_args
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.topics import ALL_TOPICS, CLOCK_TOPIC, DEFAULT_NAMESPACE, TopicSpec
 from drillstring_common.timebase import NS_PER_S, stamp_to_ns
-from drillstring_sim.cli._common import run_main
 
 PROG = "drillstring-record"
 NODE_NAME = "drillstring_recorder"
 ClockMode = Literal["sim", "wall", "auto"]
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 #: Types whose first member is a std_msgs/Header (or, for Clock, a Time): their stamp sits
 #: right after the 4-byte CDR header, int32 sec then uint32 nanosec.
@@ -418,44 +417,37 @@ def _err(msg: str) -> None:
     print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Record until SIGINT/SIGTERM (or ``--duration``); returns the exit status."""
+def run(args: argparse.Namespace, stopper: Stopper) -> int:
+    """Record until ``stopper`` is set (SIGINT/SIGTERM) or ``--duration``; the exit status."""
     from drillstring_common.ros.transport import create_transport
     from drillstring_sim.bag.writer import BagWriter
 
     if args.clock_wait < 0 or args.flush_interval <= 0:
-        raise ParameterError("--clock-wait must be >= 0 s and --flush-interval > 0 s")
+        raise StartupError("--clock-wait must be >= 0 s and --flush-interval > 0 s")
     from drillstring_common.ros.ros_args import RosArgs
 
     ra = getattr(args, "ros_args", None) or RosArgs()
     namespace = args.namespace or ra.namespace(DEFAULT_NAMESPACE, NODE_NAME)
-    specs = resolve_topics(namespace, args.topics)
+    specs = startup(lambda: resolve_topics(namespace, args.topics))
     out = Path(args.output)
-    stop = False
-
-    def on_signal(signum: int, frame: object) -> None:
-        nonlocal stop
-        stop = True
-        transport.interrupt()
-
-    transport = create_transport(args.backend, args=ra)
+    transport = startup(lambda: create_transport(args.backend, args=ra))
     try:
-        node = transport.create_node(NODE_NAME, namespace)
+        stopper.on_stop(transport.interrupt)
+        node = startup(lambda: transport.create_node(NODE_NAME, namespace))
         # use_sim_time, and the parameter services every node has; use_sim_time true is
         # --clock sim (log times on /clock, as `ros2 bag record --use-sim-time`)
-        values = node.declare_parameters([])
+        values = startup(lambda: node.declare_parameters([]))
         node.get_logger()
         if values.get("use_sim_time"):
             if args.clock == "wall":
-                raise ParameterError("--clock wall contradicts use_sim_time:=true (log times "
-                                     "would be wall time); drop one of them")
+                raise StartupError("--clock wall contradicts use_sim_time:=true (log times "
+                                   "would be wall time); drop one of them")
             args.clock = "sim"
-        writer = BagWriter(out, compression=args.compression,
-                           flush_interval_s=args.flush_interval, atomic=False)
+        writer = startup(lambda: BagWriter(out, compression=args.compression,
+                                           flush_interval_s=args.flush_interval, atomic=False))
     except BaseException:
         transport.close()
         raise
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     status = EXIT_OK
     try:
         rec = Recorder(node, writer, specs, clock=args.clock, clock_wait_s=args.clock_wait)
@@ -468,13 +460,13 @@ def run(args: argparse.Namespace) -> int:
         _err(f"recording {len(rec.subscriptions)} topics to {out} ({transport.backend})")
         end = None if args.duration is None else time.monotonic() + args.duration
         try:
-            while not stop and (end is None or time.monotonic() < end):
+            while not stopper.stopped and (end is None or time.monotonic() < end):
                 next_poll = time.monotonic() + POLL_S
-                while transport.spin_once(0.0) and not stop:  # everything waiting
+                while transport.spin_once(0.0) and not stopper.stopped:  # everything waiting
                     pass
                 rec.service()
                 pause = next_poll - time.monotonic()
-                if pause > 0 and not stop:
+                if pause > 0 and not stopper.stopped:
                     time.sleep(pause)  # a signal ends it early enough: at most POLL_S
             while transport.spin_once(0.0):  # what arrived before the stop
                 pass
@@ -487,8 +479,6 @@ def run(args: argparse.Namespace) -> int:
                  "rewrites it whole)")
         _err(f"{'finished' if status == EXIT_OK else 'stopped'} {out}: {rec.report()}")
     finally:
-        for s, h in old.items():
-            signal.signal(s, h)
         if not writer.closed:
             try:
                 writer.close()
@@ -501,7 +491,15 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``drillstring-record``: 0 ok, 1 stopped by a write error, 2 bad input."""
-    return run_main(PROG, run, build_parser(), argv, ros_args=NODE_NAME)
+    argv = sys.argv[1:] if argv is None else list(argv)
+
+    def body(stopper: Stopper) -> int:
+        ra = node_ros_args(argv, NODE_NAME)
+        args = build_parser().parse_args(ra.rest)
+        args.ros_args = ra
+        return run(args, stopper)
+
+    return run_node(PROG, body)
 
 
 if __name__ == "__main__":

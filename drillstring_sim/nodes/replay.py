@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
 import time
 import warnings
@@ -33,15 +32,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from drillstring_common.errors import DrillStringError, ParameterError, UnknownNameError
+from drillstring_common.cli import EXIT_OK, Stopper, run_node, startup
+from drillstring_common.errors import (
+    DrillStringError,
+    ParameterError,
+    StartupError,
+    UnknownNameError,
+)
+from drillstring_common.ros.node_main import node_ros_args
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.topics import CLOCK_TOPIC
 from drillstring_common.timebase import NS_PER_S, s_to_ns
-from drillstring_sim.cli._common import run_main
 
 PROG = "drillstring-replay"
 NODE_NAME = "drillstring_replay"
-EXIT_OK, EXIT_USAGE = 0, 2
 #: Longest single sleep while waiting for a deadline, s (how fast a signal is noticed).
 SLEEP_SLICE_S = 0.05
 
@@ -304,43 +308,37 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     _err(f"warning: {message}")
 
 
-def run(args: argparse.Namespace) -> int:
-    """Play the bag; returns the exit status."""
+def run(args: argparse.Namespace, stopper: Stopper) -> int:
+    """Play the bag until its end (or ``stopper`` is set); returns the exit status."""
+    from drillstring_common.ros.ros_args import RosArgs
     from drillstring_common.ros.transport import create_transport
 
     if not (math.isfinite(args.rate) and args.rate > 0):
-        raise ParameterError(f"--rate {args.rate!r}: must be a finite number > 0")
+        raise StartupError(f"--rate {args.rate!r}: must be a finite number > 0")
     if args.start < 0 or (args.duration is not None and args.duration < 0) or args.delay < 0:
-        raise ParameterError("--start, --duration and --delay must be >= 0 s")
-    remaps = parse_remaps(args.remap)
+        raise StartupError("--start, --duration and --delay must be >= 0 s")
+    remaps = startup(lambda: parse_remaps(args.remap))
     if not (args.bag.is_file() or args.bag.is_dir()):
-        raise ParameterError(f"bag {str(args.bag)!r}: no such file or bag directory")
-    stop = False
-
-    def on_signal(signum: int, frame: object) -> None:
-        nonlocal stop
-        stop = True
-
-    from drillstring_common.ros.ros_args import RosArgs
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    transport = create_transport(args.backend, args=getattr(args, "ros_args", None) or RosArgs())
+        raise StartupError(f"bag {str(args.bag)!r}: no such file or bag directory")
+    ra = getattr(args, "ros_args", None) or RosArgs()
+    transport = startup(lambda: create_transport(args.backend, args=ra))
     try:
-        node = transport.create_node(NODE_NAME, "/")
-        node.declare_parameters([])  # use_sim_time, and the parameter services every node has
+        stopper.on_stop(transport.interrupt)
+        node = startup(lambda: transport.create_node(NODE_NAME, "/"))
+        # use_sim_time, and the parameter services every node has
+        startup(lambda: node.declare_parameters([]))
         node.get_logger()
-        player = Player(node, args.bag, args.topics, remaps, args.clock)
+        player = startup(lambda: Player(node, args.bag, args.topics, remaps, args.clock))
         for name, why in player.skipped.items():
             _err(f"warning: not replaying {name}: {why}")
         if not player.publishers:
-            raise ParameterError(f"{args.bag}: nothing to replay")
-        _sleep_until(time.monotonic() + args.delay, lambda: stop)
-        player.play(args.rate, args.start, args.duration, args.loop, lambda: stop)
+            raise StartupError(f"{args.bag}: nothing to replay")
+        stopped = lambda: stopper.stopped
+        _sleep_until(time.monotonic() + args.delay, stopped)
+        player.play(args.rate, args.start, args.duration, args.loop, stopped)
         _err(player.report())
     finally:
         transport.close()
-        for s, h in old.items():
-            signal.signal(s, h)
     return EXIT_OK
 
 
@@ -348,7 +346,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``drillstring-replay``: 0 ok (also when interrupted), 2 bad input."""
     warnings.showwarning = _show_warning  # a recovered (truncated) bag: one line, once
     warnings.simplefilter("once")
-    return run_main(PROG, run, build_parser(), argv, ros_args=NODE_NAME)
+    argv = sys.argv[1:] if argv is None else list(argv)
+
+    def body(stopper: Stopper) -> int:
+        ra = node_ros_args(argv, NODE_NAME)
+        args = build_parser().parse_args(ra.rest)
+        args.ros_args = ra
+        return run(args, stopper)
+
+    return run_node(PROG, body)
 
 
 if __name__ == "__main__":

@@ -33,10 +33,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from drillstring_common.cli import EXIT_FAILED, Stopper, run_node, startup
 from drillstring_common.errors import StartupError
 from drillstring_common.ros import topics
 from drillstring_common.ros.clock import TIME_MODES, check_rate
-from drillstring_common.ros.node_main import EXIT_FAILED, Stopper, ros_node, run_node, startup
+from drillstring_common.ros.node_main import ros_node
 from drillstring_common.ros.ros_args import RosArgs, parse_ros_args
 from drillstring_common.timebase import s_to_ns
 from drillstring_sim.nodes._rig_core import (

@@ -16,9 +16,10 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
+from drillstring_common.cli import EXIT_FAILED, Stopper, run_node, startup
 from drillstring_common.errors import ParameterError, StartupError
 from drillstring_common.ros import topics
-from drillstring_common.ros.node_main import EXIT_FAILED, Stopper, ros_node, run_node, startup
+from drillstring_common.ros.node_main import ros_node
 from drillstring_common.ros.ros_args import parse_ros_args
 
 PROG = "drillstring-wob"
