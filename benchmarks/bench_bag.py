@@ -52,7 +52,7 @@ bps = sc.controller.breakpoints()  # the metrics drillstring-sim prints, as it c
 metrics.summary(result, t_from=min(bps[0] if bps else 0.0, duration),
                 final_window_s=min(10.0, duration / 2), severity_window_s=min(20.0, duration / 2))
 if how == "per-message":
-    from drillstring_sim.recording import write_result_bag_per_message
+    from drillstring_sim.bag.result_bag import write_result_bag_per_message
     write_result_bag_per_message(result, out)
     sys.exit(0)
 import numpy as np
@@ -93,7 +93,7 @@ with open(out, "wb") as f:
 #: numpy's buffers and Python's bytes; zstd's own working memory, a few MB, is not in it).
 WRITER_PEAK = r"""
 import sys, tracemalloc
-from drillstring_sim.recording import write_result_bag
+from drillstring_sim.bag.result_bag import write_result_bag
 from drillstring_sim.scenario import load_scenario
 from drillstring_sim.simulate import simulate
 result = simulate(load_scenario(sys.argv[1]).with_overrides(duration=float(sys.argv[2])))

@@ -35,7 +35,7 @@ from dataclasses import replace
 import numpy as np
 
 from drillstring_sim.physics import _expo
-from drillstring_sim.physics.reference import reference_run
+from drillstring_sim.reference_run import reference_run
 from drillstring_sim.scenario import Scenario, preset
 from drillstring_sim.simulate import simulate
 

@@ -2,12 +2,12 @@
 
 The run is driven on an integer-nanosecond timeline so that samples land on
 exact multiples of the publish period, as the live plant stamps them. The
-same :class:`~drillstring_sim.plant_core.PlantCore` steps the live plant node,
+same :class:`~drillstring_sim.plant.Plant` steps the live plant node,
 so a lockstep rig run reproduces a sampled offline run.
 
 Continuous control hands the plant whole intervals between real breakpoints
 (controller switches, WOB steps) together with the publish grid inside them
-(:meth:`PlantCore.advance_grid`), so a multi-step integrator (``expo``) can cross
+(:meth:`Plant.advance_grid`), so a multi-step integrator (``expo``) can cross
 many publish periods per step. Sampled control steps from one breakpoint (control
 sample, publish time, WOB step) to the next, exactly as the live plant does.
 """
@@ -24,7 +24,7 @@ from drillstring_common.timebase import ns_to_s, ns_to_s_array, s_to_ns
 from drillstring_control.base import Controller
 from drillstring_sim.physics.model import bit_torque, bit_torques
 from drillstring_sim.physics.stepper import AffineTorque, GridSamples, TorqueInput
-from drillstring_sim.plant_core import PlantCore
+from drillstring_sim.plant import Plant
 from drillstring_sim.result import SimResult
 from drillstring_sim.scenario import Scenario
 
@@ -97,7 +97,7 @@ def _torques(law: TorqueInput, x: np.ndarray, k0: int, pub_ns: int) -> np.ndarra
     return np.array([law(float(tt), xx) for tt, xx in zip(t, x.tolist())])
 
 
-def _run_continuous(sc: Scenario, plant: PlantCore, rec: _Record, pts: list[int],
+def _run_continuous(sc: Scenario, plant: Plant, rec: _Record, pts: list[int],
                     pub_ns: int) -> None:
     ctrl = sc.controller.build()  # fresh: no state from another run
     nd = plant.model.n
@@ -114,7 +114,7 @@ def _run_continuous(sc: Scenario, plant: PlantCore, rec: _Record, pts: list[int]
             _interval(plant, a, pts[i + 1], pub_ns, law, rec)
 
 
-def _interval(plant: PlantCore, a: int, b: int, pub_ns: int, law: TorqueInput,
+def _interval(plant: Plant, a: int, b: int, pub_ns: int, law: TorqueInput,
               rec: _Record) -> None:
     """Advance from ``a`` to ``b`` (ns), recording the publish times strictly inside."""
     first, last = a // pub_ns + 1, (b - 1) // pub_ns
@@ -134,7 +134,7 @@ def _interval(plant: PlantCore, a: int, b: int, pub_ns: int, law: TorqueInput,
         plant.advance(ns_to_s(b), law)
 
 
-def _grid_run(plant: PlantCore, stop: int, n: int, law: TorqueInput, rec: _Record, k0: int,
+def _grid_run(plant: Plant, stop: int, n: int, law: TorqueInput, rec: _Record, k0: int,
               keep: int, pub_ns: int) -> None:
     """Advance to ``stop`` (ns) writing ``n`` publish-grid samples from index ``k0`` straight
     into the record; the torques and WOB of the first ``keep`` of them too."""
@@ -148,7 +148,7 @@ def _grid_run(plant: PlantCore, stop: int, n: int, law: TorqueInput, rec: _Recor
         rec.drive[k0:k1] = u
 
 
-def _run_sampled(sc: Scenario, plant: PlantCore, rec: _Record, pts: list[int], pub_ns: int,
+def _run_sampled(sc: Scenario, plant: Plant, rec: _Record, pts: list[int], pub_ns: int,
                  ctrl_ns: int) -> None:
     ctrl = sc.controller.build()  # fresh: no state from another run
     model = plant.model
@@ -169,7 +169,7 @@ def _run_sampled(sc: Scenario, plant: PlantCore, rec: _Record, pts: list[int], p
             k = a // pub_ns
             mode = plant.stepper.mode
             rec.point(k, x, mode, plant.wob, held, before)
-            # Scalar, as PlantCore.sample computes it: a lockstep rig must match float for float.
+            # Scalar, as Plant.sample computes it: a lockstep rig must match float for float.
             rec.tb[k] = bit_torque(x, plant.wob, mode, model)
         if i + 1 < len(pts):
             plant.advance(ns_to_s(pts[i + 1]))
@@ -199,7 +199,7 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
             f"duration = {sc.duration!r} s is not a whole number of publish periods "
             f"({sc.plant.publish_period!r} s)"
         )
-    plant = PlantCore(sc.plant, x0=x0)
+    plant = Plant(sc.plant, x0=x0)
     nd = plant.model.n
     n = end_ns // pub_ns + 1
     rec = _Record(n, 2 * nd)

@@ -8,7 +8,7 @@ from functools import cache
 import numpy as np
 import pytest
 
-from drillstring_sim.physics.reference import reference_run
+from drillstring_sim.reference_run import reference_run
 from drillstring_sim.scenario import preset
 from drillstring_sim.simulate import simulate
 

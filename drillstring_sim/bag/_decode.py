@@ -2,22 +2,16 @@
 
 Kept to one function so it can be switched to the project's own decoder
 (``drillstring_common.ros.msgs.decode``) later. It uses ``rosbags``' Jazzy type store, an encoder
-independent of both the writer and the DDS transport. Decoded messages are ``rosbags``
+independent of both the writer and the DDS transport (the project's one store,
+:func:`drillstring_common.ros.typesupport.typestore`). Decoded messages are ``rosbags``
 dataclasses: nested messages as attributes, numeric sequences as numpy arrays.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 from drillstring_common.errors import BagError, UnknownNameError
-
-
-@lru_cache(maxsize=1)
-def _typestore():
-    from rosbags.typesys import Stores, get_typestore
-
-    return get_typestore(Stores.ROS2_JAZZY)
+from drillstring_common.ros.typesupport import typestore
+from drillstring_common.timebase import stamp_to_ns
 
 
 def decode(type_name: str, data: bytes) -> object:
@@ -30,7 +24,7 @@ def decode(type_name: str, data: bytes) -> object:
     BagError
         If the bytes do not decode as that type.
     """
-    store = _typestore()
+    store = typestore()
     if type_name not in store.types:
         raise UnknownNameError(f"message type {type_name!r} is not a known Jazzy message type")
     try:
@@ -41,4 +35,4 @@ def decode(type_name: str, data: bytes) -> object:
 
 def stamp_ns(stamp: object) -> int:
     """``builtin_interfaces/Time`` -> integer nanoseconds."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)  # type: ignore[attr-defined]
+    return stamp_to_ns(int(stamp.sec), int(stamp.nanosec))  # type: ignore[attr-defined]

@@ -68,7 +68,7 @@ def _run(args: argparse.Namespace) -> int:
     t_sim = time.perf_counter() - t0
     n_msgs = 0
     if args.output:
-        from drillstring_sim.recording import write_result_bag
+        from drillstring_sim.bag.result_bag import write_result_bag
 
         n_msgs = write_result_bag(result, args.output, namespace=args.namespace)
     if args.plot:

@@ -1,6 +1,6 @@
 """The plant node's logic without a transport: inputs checked at receipt, watchdog, counters.
 
-:class:`PlantNodeCore` wraps a :class:`~drillstring_sim.plant_core.PlantCore` on an
+:class:`PlantNodeCore` wraps a :class:`~drillstring_sim.plant.Plant` on an
 integer-nanosecond node time. The node adapter (:mod:`drillstring_sim.nodes.plant`) feeds it
 decoded messages and asks it for samples and diagnostics; everything here takes time as
 an argument (the core's own node time), so it is unit-tested without DDS.
@@ -22,8 +22,8 @@ import math
 from dataclasses import dataclass
 
 from drillstring_common.timebase import ns_to_s, s_to_ns
+from drillstring_sim.plant import Plant, PlantSample
 from drillstring_sim.plant_config import PlantConfig
-from drillstring_sim.plant_core import PlantCore, PlantSample
 
 #: DiagnosticStatus levels (diagnostic_msgs), repeated here so the core needs no msgs import.
 OK, WARN, ERROR = 0, 1, 2
@@ -91,7 +91,7 @@ class PlantNodeCore:
     def __init__(self, cfg: PlantConfig, *, node_name: str = "drillstring_plant") -> None:
         self.cfg = cfg
         self.node_name = node_name
-        self.plant = PlantCore(cfg)
+        self.plant = Plant(cfg)
         self.period_ns = s_to_ns(cfg.publish_period)
         self.step_ns = s_to_ns(cfg.physics_step)
         self.timeout_ns = s_to_ns(cfg.watchdog_timeout)

@@ -37,13 +37,13 @@ from drillstring_common.ros.realtime import add_realtime_arguments
 from drillstring_common.ros.ros_args import parse_ros_args
 from drillstring_common.ros.topics import PLANT_NODE
 from drillstring_common.timebase import s_to_ns
+from drillstring_sim.joint_states import efforts, joint_state
 from drillstring_sim.nodes._plant_node_core import PlantNodeCore
 from drillstring_sim.plant_config import (
     PlantConfig,
     plant_config_from_params,
     plant_parameter_specs,
 )
-from drillstring_sim.recording import efforts, joint_state
 
 PROG = "drillstring-plant"
 #: Wait after every expected subscriber matched before the first sample: a sample written the

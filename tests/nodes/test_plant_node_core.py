@@ -9,8 +9,8 @@ import pytest
 
 from drillstring_common.timebase import ns_to_s
 from drillstring_sim.nodes._plant_node_core import OK, WARN, PlantNodeCore
+from drillstring_sim.plant import Plant
 from drillstring_sim.plant_config import PlantConfig
-from drillstring_sim.plant_core import PlantCore
 
 MS = 1_000_000  # ns
 
@@ -101,7 +101,7 @@ def test_wob_takes_effect_at_the_next_step_boundary():
     c = core(watchdog_timeout=100.0)
     c.on_torque(3450.0)
     run_to(c, 2000 * MS)
-    ref = PlantCore(c.cfg)  # the same inputs, WOB switched by hand at the boundary
+    ref = Plant(c.cfg)  # the same inputs, WOB switched by hand at the boundary
     ref.set_torque(3450.0)
     for k in range(200):
         ref.advance(ns_to_s((k + 1) * 10 * MS))
@@ -136,9 +136,9 @@ def test_a_stall_of_several_steps_is_one_overrun_incident():
     assert c.diagnostics().as_dict()["overrun_incidents"] == "2"
 
 
-def test_the_core_steps_exactly_like_plant_core():
+def test_the_core_steps_exactly_like_the_plant():
     c = core(watchdog_timeout=100.0)
-    ref = PlantCore(c.cfg)
+    ref = Plant(c.cfg)
     for k in range(50):
         u = 3000.0 + k
         c.on_torque(u)

@@ -21,9 +21,10 @@ from drillstring_common.timebase import ns_to_s
 from drillstring_control import ConstantTorque, PDController
 from drillstring_sim.physics import DrillStringModel, _expo, paper_chain, paper_friction
 from drillstring_sim.physics.model import SLIP_POS, STICK, reaction_torque
-from drillstring_sim.physics.reference import ReferenceIntegrator, reference_run
+from drillstring_sim.physics.reference import ReferenceIntegrator
 from drillstring_sim.physics.stepper import METHODS, AffineTorque, HybridStepper, held
-from drillstring_sim.plant_core import PlantCore
+from drillstring_sim.plant import Plant
+from drillstring_sim.reference_run import reference_run
 from drillstring_sim.scenario import preset
 from drillstring_sim.simulate import simulate
 from tests.physics.test_model import linear_matrix
@@ -299,12 +300,12 @@ def test_simulate_result_contents_match_rk4():
 
 
 # --------------------------------------------------------------------- sampled / live stepping
-def test_plant_core_per_period_equals_simulate_sampled():
-    """The live plant steps PlantCore one control period at a time; with expo it must give
+def test_plant_per_period_equals_simulate_sampled():
+    """The live plant steps Plant one control period at a time; with expo it must give
     the offline sampled run's floats exactly (a lockstep rig compares bit for bit)."""
     sc = preset("fig3_pd").with_overrides(control_mode="sampled", duration=45.0)
     r = simulate(sc)
-    plant = PlantCore(sc.plant)
+    plant = Plant(sc.plant)
     ctrl = sc.controller.build()
     for k in range(len(r.t)):
         x = plant.state

@@ -17,13 +17,9 @@ import pytest
 from mcap.reader import make_reader
 
 from drillstring_common.errors import ParameterError
+from drillstring_sim.bag.result_bag import write_result_bag, write_result_bag_per_message
+from drillstring_sim.joint_states import efforts, efforts_array
 from drillstring_sim.physics.params import ChainParams
-from drillstring_sim.recording import (
-    efforts,
-    efforts_array,
-    write_result_bag,
-    write_result_bag_per_message,
-)
 from drillstring_sim.scenario import preset
 from drillstring_sim.simulate import simulate
 

@@ -44,7 +44,7 @@ class PlantSample:
         return MODE_NAMES[self.mode]
 
 
-class PlantCore:
+class Plant:
     """Drill string with a held table torque and weight on bit.
 
     Parameters

@@ -19,7 +19,7 @@ message, the reference it is tested against.
 from __future__ import annotations
 
 import os
-from typing import IO, TYPE_CHECKING
+from typing import IO
 
 import numpy as np
 
@@ -37,40 +37,8 @@ from drillstring_common.ros.topics import (
 from drillstring_common.timebase import s_to_ns, s_to_ns_array
 from drillstring_sim.bag.block_writer import BagBlockWriter
 from drillstring_sim.bag.writer import BagWriter
+from drillstring_sim.joint_states import efforts, efforts_array, joint_state
 from drillstring_sim.result import SimResult
-
-if TYPE_CHECKING:
-    from drillstring_common.ros import msgs
-
-
-def joint_state(t_ns: int, names, position, velocity, effort) -> msgs.JointState:
-    """A JointState stamped ``t_ns`` (sim time, ns), frame_id empty."""
-    from drillstring_common.ros import msgs  # cyclonedds: not needed by write_result_bag
-
-    return msgs.JointState(
-        header=msgs.Header(stamp=msgs.stamp_from_ns(t_ns), frame_id=""),
-        name=list(names),
-        position=[float(v) for v in position],
-        velocity=[float(v) for v in velocity],
-        effort=[float(v) for v in effort],
-    )
-
-
-def efforts(drive_torque: float, bit_torque: float, n: int) -> list[float]:
-    """JointState effort: drive torque on the table, rock-bit torque on the bit, 0 between."""
-    e = [0.0] * n
-    e[0] = float(drive_torque)
-    e[-1] = float(bit_torque)
-    return e
-
-
-def efforts_array(drive_torque, bit_torque, n: int) -> np.ndarray:
-    """:func:`efforts` of every sample at once: a ``(len(drive_torque), n)`` float array."""
-    e = np.zeros((len(drive_torque), n))
-    e[:, 0] = drive_torque
-    e[:, -1] = bit_torque  # n == 1: the bit's torque, as in efforts()
-    return e
-
 
 #: Samples encoded and framed per block: bounds the extra memory of a bag write (a few MB at
 #: 4 joints), however long the run.
