@@ -1,4 +1,4 @@
-"""The plant node's logic without a transport: inputs checked at receipt, watchdog, counters.
+"""The plant node's logic without a transport: inputs, watchdog, counters, lockstep and pacing.
 
 :class:`PlantNodeCore` wraps a :class:`~drillstring_sim.plant.Plant` on an
 integer-nanosecond node time. The node adapter (:mod:`drillstring_sim.nodes.plant`) feeds it
@@ -19,8 +19,14 @@ from __future__ import annotations
 
 import logging
 import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros.clock import PacedClock
+from drillstring_common.ros.latency import LatencyHistogram
 from drillstring_common.timebase import ns_to_s, s_to_ns
 from drillstring_sim.plant import Plant, PlantSample
 from drillstring_sim.plant_config import PlantConfig
@@ -237,3 +243,151 @@ class PlantNodeCore:
             level, msg = OK, f"running, bit in {mode}"
         return Diagnostics(level, f"{self.node_name}: plant", msg, "drillstring_sim",
                            tuple(values))
+
+
+# --- time protocols ---------------------------------------------------------------------------
+#
+# How the node advances, written against a small port instead of a transport, so the lockstep
+# handshake and the paced schedule are tested with a scripted port and a fake clock.
+
+
+class NodePort(Protocol):
+    """What the time protocols need from the node adapter."""
+
+    @property
+    def stopped(self) -> bool:
+        """A stop was requested (Ctrl-C, SIGTERM, the end of the launch)."""
+
+    def publish_sample(self) -> None:
+        """Publish the outputs at the core's current node time."""
+
+    def spin(self, timeout_s: float) -> None:
+        """Take the messages that arrive within ``timeout_s`` wall seconds (0: those here)."""
+
+    def wait_until(self, deadline: float) -> None:
+        """Take messages until the monotonic time ``deadline`` (s)."""
+
+    def flush_logs(self) -> None:
+        """Hand the core's queued log lines to the node's logger."""
+
+
+class LockstepGate:
+    """Lockstep's answer rule: after sample k, one command and every peer's ack for t_k.
+
+    Parameters
+    ----------
+    peers : int
+        Acks on ``lockstep/ack`` to wait for per sample (the recorder, the replay ...), >= 0.
+    """
+
+    def __init__(self, peers: int) -> None:
+        if isinstance(peers, bool) or not isinstance(peers, int) or peers < 0:
+            raise ParameterError(f"lockstep peers {peers!r}: must be an integer >= 0")
+        self.peers = peers
+        self.t_ns: int | None = None
+        self.commands = 0
+        self.acks: set[str] = set()
+
+    def sample_out(self, t_ns: int) -> None:
+        """Sample ``t_ns`` was published: answers to earlier samples no longer count."""
+        self.t_ns, self.commands, self.acks = int(t_ns), 0, set()
+
+    def on_command(self) -> None:
+        self.commands += 1
+
+    def on_ack(self, t_ns: int, peer: str) -> None:
+        """A peer's ack; only one stamped with the current sample's time counts."""
+        if t_ns == self.t_ns:
+            self.acks.add(peer)
+
+    @property
+    def answered(self) -> bool:
+        return self.commands >= 1 and len(self.acks) >= self.peers
+
+
+def await_answer(gate: LockstepGate, port: NodePort, timeout_s: float,
+                 now: Callable[[], float] = time.monotonic) -> bool:
+    """Spin until ``gate`` is answered (True), or the timeout or a stop (False)."""
+    deadline = now() + timeout_s
+    while not gate.answered:
+        if port.stopped:
+            return False
+        remaining = deadline - now()
+        if remaining <= 0:
+            return False
+        port.spin(min(remaining, 0.5))
+    # peers ack only after their WOB/enable writes were acknowledged by our reader: take what
+    # is already here before moving on
+    port.spin(0.0)
+    return True
+
+
+def run_lockstep(core: PlantNodeCore, gate: LockstepGate, port: NodePort, *,
+                 end_k: int | None, timeout_s: float,
+                 now: Callable[[], float] = time.monotonic) -> None:
+    """Publish sample k, wait for its answers, apply them, advance one publish period; repeat.
+
+    Stops after sample ``end_k`` (None: until stopped). A sample left unanswered within
+    ``timeout_s`` counts as a missed command and the plant moves on under the watchdog's rules
+    (logged once per run of misses), so a dead controller never freezes the plant.
+    """
+    k = missing = 0
+    while not port.stopped:
+        port.publish_sample()
+        gate.sample_out(core.t_ns)
+        if not await_answer(gate, port, timeout_s, now):
+            if port.stopped:
+                break
+            core.command_missing()
+            missing += 1
+            if missing == 1:
+                core._log(logging.WARNING,
+                          f"lockstep: no command (or {gate.peers} ack(s)) for "
+                          f"t = {ns_to_s(core.t_ns):.3f} s within {timeout_s:g} s; "
+                          "holding the last command under watchdog rules")
+        elif missing:
+            core._log(logging.INFO, f"lockstep: answers are back after {missing} missing step(s)")
+            missing = 0
+        port.flush_logs()
+        if end_k is not None and k >= end_k:
+            break
+        core.apply_inputs()
+        k += 1
+        core.advance(k * core.period_ns)
+
+
+def run_paced(core: PlantNodeCore, port: NodePort, *, rate: float, end_k: int | None,
+              lateness: LatencyHistogram | None = None,
+              now: Callable[[], float] = time.monotonic) -> PacedClock:
+    """Step the physics against ``rate`` x the monotonic clock, publishing every period.
+
+    Node time 0 is when sample 0 is out (the first write's lazy set-up in the middleware must
+    not eat the first step's budget). Step i+1 is computed from its start time on and must be
+    done by its deadline; a late step counts an overrun (a stall of n steps is one incident)
+    and the loop catches up without skipping physics. Returns the clock it paced against.
+    """
+    per_sample = core.period_ns // core.step_ns
+    port.publish_sample()
+    clock = PacedClock(rate, origin=now())
+    start = clock.origin
+    was_late = False
+    i = 0
+    while not port.stopped:
+        if end_k is not None and i >= end_k * per_sample:
+            break
+        if lateness is not None:
+            lateness.record((now() - start) * 1e6)
+        core.apply_inputs()
+        core.advance((i + 1) * core.step_ns)
+        deadline = clock.deadline((i + 1) * core.step_ns)
+        late = now() > deadline
+        if late:
+            core.count_overrun(after_overrun=was_late)
+        was_late = late
+        port.wait_until(deadline)
+        start = deadline
+        i += 1
+        if i % per_sample == 0:
+            port.publish_sample()
+        port.flush_logs()
+    return clock

@@ -29,7 +29,7 @@ from typing import Any
 from drillstring_common.cli import Stopper, run_node, startup
 from drillstring_common.errors import StartupError
 from drillstring_common.ros import topics
-from drillstring_common.ros.clock import TIME_MODES, PacedClock, check_rate
+from drillstring_common.ros.clock import TIME_MODES, check_rate
 from drillstring_common.ros.latency import LatencyHistogram
 from drillstring_common.ros.node_main import ros_node
 from drillstring_common.ros.parameters import LiveConfig
@@ -38,7 +38,12 @@ from drillstring_common.ros.ros_args import parse_ros_args
 from drillstring_common.ros.topics import PLANT_NODE
 from drillstring_common.timebase import s_to_ns
 from drillstring_sim.joint_states import efforts, joint_state
-from drillstring_sim.nodes._plant_node_core import PlantNodeCore
+from drillstring_sim.nodes._plant_node_core import (
+    LockstepGate,
+    PlantNodeCore,
+    run_lockstep,
+    run_paced,
+)
 from drillstring_sim.plant_config import (
     PlantConfig,
     plant_config_from_params,
@@ -117,8 +122,7 @@ class PlantNode:
         if self.lockstep and self.peers > 0:
             self.sub_ack = sub(topics.LOCKSTEP_ACK.name, topics.LOCKSTEP_ACK.type_name,
                                topics.LOCKSTEP_ACK.qos, self._on_ack)
-        self.commands_since_sample = 0
-        self.acks: set[str] = set()
+        self.gate = LockstepGate(self.peers)
         self.awaiting: float | None = None  # perf_counter when the unanswered sample went out
         #: joint_states k written -> the command computed from it received, µs
         self.latency = LatencyHistogram()
@@ -133,19 +137,18 @@ class PlantNode:
         if self.awaiting is not None:
             self.latency.record((time.perf_counter() - self.awaiting) * 1e6)
             self.awaiting = None
-        self.commands_since_sample += 1
+        self.gate.on_command()
         self.core.on_torque(msg.data)
 
     def _on_wob(self, msg: Any) -> None:
         self.core.on_wob(msg.data)
 
     def _on_ack(self, msg: Any) -> None:
-        if self.msgs.to_nanoseconds(msg.stamp) == self.core.t_ns:
-            self.acks.add(msg.frame_id)
+        self.gate.on_ack(self.msgs.to_nanoseconds(msg.stamp), msg.frame_id)
 
     # --- output -----------------------------------------------------------------------------
 
-    def _flush_logs(self) -> None:
+    def flush_logs(self) -> None:
         for level, text in self.core.drain_logs():
             self.log.log(level, text)
 
@@ -156,8 +159,6 @@ class PlantNode:
         if self.pub_clock is not None:  # first, so a recorder's clock reads t_k for sample k
             self.pub_clock.publish(m.Clock(clock=m.stamp_from_ns(t_ns)))
         n = len(self.names)
-        self.commands_since_sample = 0
-        self.acks = set()
         self.awaiting = time.perf_counter()
         self.pub_js.publish(joint_state(t_ns, self.names, s.position, s.velocity,
                                         efforts(s.drive_torque, s.bit_torque, n)))
@@ -176,7 +177,7 @@ class PlantNode:
         self.pub_diag.publish(m.DiagnosticArray(
             header=m.Header(stamp=m.stamp_from_ns(self.core.t_ns), frame_id=""), status=[status]
         ))
-        self._flush_logs()
+        self.flush_logs()
 
     def _extra(self) -> dict[str, str]:
         dropped = self.sub_tq.invalid_count + self.sub_wob.invalid_count
@@ -203,99 +204,39 @@ class PlantNode:
             return None
         return s_to_ns(self.args.duration) // self.core.period_ns
 
-    def run(self) -> None:
-        self.wait_for_subscribers()
-        if self.lockstep:
-            self._run_lockstep()
-        else:
-            self._run_paced()
-        self.publish_diagnostics()
-        for pub in (self.pub_clock, self.pub_js, self.pub_tv, self.pub_bv, self.pub_diag):
-            if pub is not None:
-                pub.wait_for_acks(2.0)
+    # NodePort (the time protocols in the core drive the node through these)
 
-    def _await_answer(self) -> bool:
-        """Lockstep: spin until one command and every peer's ack for the current sample."""
-        deadline = time.monotonic() + self.args.lockstep_timeout
-        spin = self.transport.spin_once
-        while self.commands_since_sample < 1 or len(self.acks) < self.peers:
-            if self.stopper.stopped:
-                return False
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                return False
-            spin(min(remaining, 0.5))
-        # the peers acked only after their WOB/enable writes were acknowledged by our reader:
-        # take what is already here before moving on
-        spin(0.0)
-        return True
+    @property
+    def stopped(self) -> bool:
+        return self.stopper.stopped
 
-    def _run_lockstep(self) -> None:
-        core, end_k = self.core, self._end_k()
-        k = 0
-        missing = 0
-        while not self.stopper.stopped:
-            self.publish_sample()
-            if not self._await_answer():
-                if self.stopper.stopped:
-                    break
-                core.command_missing()
-                missing += 1
-                if missing == 1:
-                    self.log.warning(
-                        "lockstep: no command (or %d ack(s)) for t = %.3f s within %g s; "
-                        "holding the last command under watchdog rules", self.peers,
-                        core.t_ns / 1e9, self.args.lockstep_timeout)
-            elif missing:
-                self.log.info("lockstep: answers are back after %d missing step(s)", missing)
-                missing = 0
-            self._flush_logs()
-            if end_k is not None and k >= end_k:
-                break
-            core.apply_inputs()
-            k += 1
-            core.advance(k * core.period_ns)
+    def spin(self, timeout_s: float) -> None:
+        self.transport.spin_once(timeout_s)
 
-    def _poll_until(self, deadline: float) -> None:
-        """``--busy-wait``: take messages as they come until ``deadline``, never sleeping."""
+    def wait_until(self, deadline: float) -> None:
+        if not self.args.busy_wait:
+            self.transport.spin_until(deadline)
+            return
+        # --busy-wait: take messages as they come until the deadline, never sleeping
         spin, now, stopper = self.transport.spin_once, time.monotonic, self.stopper
         while now() < deadline and not stopper.stopped:
             spin(0.0)
 
-    def _run_paced(self) -> None:
+    def run(self) -> None:
+        self.wait_for_subscribers()
         core, end_k = self.core, self._end_k()
-        rate = self.args.rate if self.args.time_mode == "sim" else 1.0
-        per_sample = core.period_ns // core.step_ns
-        wait = self._poll_until if self.args.busy_wait else self.transport.spin_until
-        now, lateness = time.monotonic, self.lateness
-        i = 0
-        self.publish_sample()
-        # node time 0 is when sample 0 is out: the first write (lazy set-up in the middleware)
-        # must not eat the first step's budget
-        clock = PacedClock(rate)
-        self.clock = clock
-        start = clock.origin
-        was_late = False
-        while not self.stopper.stopped:
-            if end_k is not None and i >= end_k * per_sample:
-                break
-            # step i+1 is computed from its start time on and must be ready by its deadline
-            lateness.record((now() - start) * 1e6)
-            core.apply_inputs()
-            core.advance((i + 1) * core.step_ns)
-            deadline = clock.deadline((i + 1) * core.step_ns)
-            late = now() > deadline
-            if late:
-                core.count_overrun(after_overrun=was_late)
-            was_late = late
-            wait(deadline)
-            start = deadline
-            i += 1
-            if i % per_sample == 0:
-                self.publish_sample()
-            self._flush_logs()
-        if not self.stopper.stopped:  # let the last command arrive (latency statistics)
-            self.transport.spin_until(time.monotonic() + min(0.05, core.cfg.publish_period / rate))
+        if self.lockstep:
+            run_lockstep(core, self.gate, self, end_k=end_k, timeout_s=self.args.lockstep_timeout)
+        else:
+            rate = self.args.rate if self.args.time_mode == "sim" else 1.0
+            run_paced(core, self, rate=rate, end_k=end_k, lateness=self.lateness)
+            if not self.stopper.stopped:  # let the last command arrive (latency statistics)
+                self.transport.spin_until(time.monotonic()
+                                          + min(0.05, core.cfg.publish_period / rate))
+        self.publish_diagnostics()
+        for pub in (self.pub_clock, self.pub_js, self.pub_tv, self.pub_bv, self.pub_diag):
+            if pub is not None:
+                pub.wait_for_acks(2.0)
 
     def stats(self) -> dict[str, Any]:
         return {
