@@ -114,6 +114,9 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
         pub = node.create_publisher(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos)
         # latched: a subscriber that matches later still gets the value from our history
         pub.publish(msgs.Float64(data=value))
+        if not pub.wait_for_subscribers(1, 0.0):
+            print(f"{PROG}: waiting up to {args.timeout:g} s for a subscriber on {pub.topic}",
+                  file=sys.stderr, flush=True)
         matched = _until(stopper, args.timeout, lambda s: pub.wait_for_subscribers(1, s))
         if stopper.stopped:
             return _interrupted(pub.topic, value)

@@ -40,7 +40,7 @@ def _nodes(bag: str, paper: str) -> dict[str, tuple[list[str], str | float]]:
         "controller": (["drillstring_control.nodes.controller", *PAPER_ARGS, paper],
                        r"backend"),
         "recorder": (["drillstring_sim.nodes.recorder", "-o", "rec.mcap"], r"ready"),
-        "wob": (["drillstring_sim.nodes.wob", "20kN", "--timeout", "60"], 3.0),
+        "wob": (["drillstring_sim.nodes.wob", "20kN", "--timeout", "60"], r"waiting up to"),
         "replay": (["drillstring_sim.nodes.replay", bag], 3.0),
         # just launched (the nodes are still importing), and running
         "rig-starting": (["drillstring_sim.nodes.rig", "fig3_pd", "--duration", "600", "-q"],
