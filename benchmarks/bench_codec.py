@@ -3,8 +3,8 @@
 Side by side in one run, for every message type the rig sends, µs per message for three
 paths, each given the values the rig has at hand (a plant sample of the 500 s Fig. 3 run):
 
-* ``ours``: build the :mod:`drillstring_sim.ros.msgs` object as the node does, then
-  :func:`drillstring_sim.ros.codec.encode` (what the DDS and rclpy backends call; types without
+* ``ours``: build the :mod:`drillstring_common.ros.msgs` object as the node does, then
+  :func:`drillstring_common.ros.codec.encode` (what the DDS and rclpy backends call; types without
   a hand-written encoder go on to cyclonedds there); decode with :func:`codec.decode`;
 * ``rosbags``: build rosbags' own message objects (``get_typestore(Stores.ROS2_JAZZY)``, float
   sequences as numpy arrays, as its serializer requires), then ``serialize_cdr``; decode with
@@ -49,13 +49,14 @@ import numpy as np
 from cyclonedds.idl._support import Endianness
 from rosbags.typesys import Stores, get_typestore
 
+from drillstring_common.ros import codec, msgs
+from drillstring_common.timebase import ns_to_stamp, s_to_ns, s_to_ns_array
+from drillstring_sim.bag.result_bag import BLOCK_ROWS
+from drillstring_sim.joint_states import efforts, efforts_array, joint_state
 from drillstring_sim.nodes._plant_node_core import Diagnostics, PlantNodeCore
 from drillstring_sim.plant_config import PlantConfig
-from drillstring_sim.recording import BLOCK_ROWS, efforts, efforts_array, joint_state
-from drillstring_sim.ros import codec, msgs
 from drillstring_sim.scenario import load_scenario
 from drillstring_sim.simulate import simulate
-from drillstring_sim.timebase import ns_to_stamp, s_to_ns, s_to_ns_array
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 R = STORE.types
@@ -351,14 +352,14 @@ def report(s: dict, checked: int) -> None:
     print(f"identity: {checked} messages checked, every path the same bytes and the same "
           "decoded values (little- and big-endian input); bulk rows identical")
     print("\nµs per message (median), values of a rig sample:")
-    head = f"{'type':28} {'path':11} {'build':>7} {'encode':>7} {'build+enc':>9} {'decode':>7}"
+    head = f"{'type':36} {'path':11} {'build':>7} {'encode':>7} {'build+enc':>9} {'decode':>7}"
     print(head + f" {'enc ratio':>9} {'dec ratio':>9}")
     for tn in TYPES:
         for i, p in enumerate(PATHS):
             be, de = us[(tn, p, "build+encode")], us[(tn, p, "decode")]
             r_be, r_de = be / us[(tn, "ours", "build+encode")], de / us[(tn, "ours", "decode")]
             label = f"{SHORT[tn]} ({s['bytes'][tn]} B)" if i == 0 else ""
-            print(f"{label:28} {p:11} {us[(tn, p, 'build')]:7.2f} {us[(tn, p, 'encode')]:7.2f} "
+            print(f"{label:36} {p:11} {us[(tn, p, 'build')]:7.2f} {us[(tn, p, 'encode')]:7.2f} "
                   f"{be:9.2f} {de:7.2f} {r_be:8.2f}x {r_de:8.2f}x")
     print("(ratios: this path's build+encode and decode time over ours; ours delegates to "
           "cyclonedds for all types but JointState and Float64)")
