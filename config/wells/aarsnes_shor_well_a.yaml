@@ -1,0 +1,32 @@
+# Well A of Aarsnes & Shor (2018), facts from parameters_WellA.m of
+# Open-Source-Drilling-Community/Aarsnes-and-Shor-Torsional-Model (SI units).
+#
+# Not published with the anchor, so chosen here and flagged:
+# * the survey: parameters_WellA.m loads datasets/wellProfile, which is not in the repository;
+#   this preset uses Well B's profile (vertical to 500 m, built to 60 deg at 1600 m);
+# * the bit depth (MD is an argument of parameters_WellA): 2500 m as MAIN.m uses for Well B;
+# * mu, fRat, oThres: MAIN.m's values (0.3, 0.65, 1.5 rad/s).
+# The BHA is the file's six components (230.46 m; the anchor averages them into its Lc = 230 m).
+drillstring_plant:
+  ros__parameters:
+    string_model: distributed
+    cell_time: 0.001              # s: one element per 1 ms of wave travel
+    sections:
+      - {name: drill_pipe, length: 2269.54, od: 0.146529, id: 0.123024, density: 7850.0, shear_modulus: 61.0e+9}  # m, m, m, kg/m^3, Pa
+      - {name: bha_1, length: 19.080, od: 0.150167, id: 0.096799, density: 7850.0, shear_modulus: 67.0e+9}
+      - {name: bha_2, length: 10.240, od: 0.206375, id: 0.076200, density: 7850.0, shear_modulus: 67.0e+9}
+      - {name: bha_3, length: 57.240, od: 0.150167, id: 0.096799, density: 7850.0, shear_modulus: 67.0e+9}
+      - {name: bha_4, length: 9.750, od: 0.206248, id: 0.069850, density: 7850.0, shear_modulus: 67.0e+9}
+      - {name: bha_5, length: 95.400, od: 0.150167, id: 0.096799, density: 7850.0, shear_modulus: 67.0e+9}
+      - {name: bha_6, length: 38.750, od: 0.222392, id: 0.095964, density: 7850.0, shear_modulus: 67.0e+9}
+    top_drive: {inertia: 2900.0, damping: 0.0}          # kg m^2, N m s/rad
+    wall: {law: threshold, mu_static: 0.3, mu_dynamic: 0.195, threshold_speed: 1.5, gravity: 9.81, mud_density: 0.0}
+    inclination:
+      md: [0.0, 500.0, 1600.0, 4000.0]                            # m (Well B's: see above)
+      angle: [0.0, 0.0, 1.0471975511965976, 1.0471975511965976]   # rad
+    damping_rate: 0.058823529411764705   # 1/s: kt = 50 as 2 kt dt, dt = 1/1700 s (Pt = 1500 cells)
+    bit: {radius: 0.108, inertia: 0.0, law: karnopp_stribeck, mu_static: 0.8, mu_dynamic: 0.45, stribeck_decay: 0.9, stick_band: 1.0e-6}
+    probes: {pipe_1000m: 1000.0, bha_top: 2269.54}      # m
+    wob: 0.0
+    physics_step: 0.001
+    publish_period: 0.01

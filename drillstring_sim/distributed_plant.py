@@ -1,0 +1,164 @@
+"""The distributed-string plant as a transport-free object: held inputs in, samples out.
+
+Mirrors :class:`drillstring_sim.plant_core.PlantCore` (``set_torque``, ``set_wob``,
+``advance(t_end)``, ``sample()``, ``counters()``) so a plant node or the offline simulator can
+hold either model. The joints it publishes are the top drive, the configured probe depths
+and the bit (:attr:`DistributedString.joint_names`), and its sample carries the surface
+torque (the torque in the pipe just below the top drive, what a torque sub and the
+Z-Torque law read).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from drillstring_sim.distributed_config import DistributedPlantConfig
+from drillstring_sim.errors import ParameterError
+from drillstring_sim.physics._checks import finite, non_negative
+from drillstring_sim.physics.distributed import DistributedStepper
+from drillstring_sim.physics.model import MODE_NAMES
+
+
+@dataclass(frozen=True)
+class DistributedSample:
+    """The plant's outputs at one instant.
+
+    Attributes
+    ----------
+    t : float, s
+    position, velocity : tuple of float, rad and rad/s, one per joint (top drive first,
+        then the probes in depth order, the bit last)
+    joint_names : tuple of str
+    drive_torque : float, N·m     torque the drive applies to the top drive
+    surface_torque : float, N·m   torque in the pipe just below the top drive
+    bit_torque : float, N·m       rock torque on the bit (0 off bottom)
+    wob : float, N
+    mode : int                    bit STICK / SLIP_POS / SLIP_NEG
+    """
+
+    t: float
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    joint_names: tuple[str, ...]
+    drive_torque: float
+    surface_torque: float
+    bit_torque: float
+    wob: float
+    mode: int
+
+    @property
+    def mode_name(self) -> str:
+        return MODE_NAMES[self.mode]
+
+    @property
+    def top_drive_speed(self) -> float:
+        return self.velocity[0]
+
+    @property
+    def bit_speed(self) -> float:
+        return self.velocity[-1]
+
+
+class Profile(NamedTuple):
+    """The string along its length at one instant (for depth-time pictures).
+
+    Attributes
+    ----------
+    depth : (N+1,) m, node depths
+    angle : (N+1,) rad
+    speed : (N+1,) rad/s
+    torque : (N,) N·m, torque in each element (at the element middles ``mid``)
+    mid : (N,) m
+    """
+
+    depth: np.ndarray
+    angle: np.ndarray
+    speed: np.ndarray
+    torque: np.ndarray
+    mid: np.ndarray
+
+
+class DistributedPlantCore:
+    """Distributed drill string with a held drive torque and weight on bit.
+
+    Parameters
+    ----------
+    cfg : DistributedPlantConfig
+    x0 : sequence of float, optional
+        Initial state ``(φ_0..φ_N, ω_0..ω_N)``, at rest by default.
+    t0 : float, s
+    """
+
+    def __init__(self, cfg: DistributedPlantConfig, x0: Sequence[float] | None = None,
+                 t0: float = 0.0) -> None:
+        if not isinstance(cfg, DistributedPlantConfig):
+            raise ParameterError(f"cfg = {cfg!r}: must be a DistributedPlantConfig")
+        self.cfg = cfg
+        self.mesh = cfg.mesh
+        self.torque = cfg.initial_torque
+        self.wob = cfg.wob
+        self.stepper = DistributedStepper(self.mesh, x0, t0=t0, max_step=cfg.physics_step)
+        st = cfg.string
+        self.joint_names = st.joint_names
+        self._ji, self._jw = self.mesh.interpolation(st.joint_depths)
+
+    @property
+    def t(self) -> float:
+        return self.stepper.t
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.stepper.x
+
+    def set_torque(self, u: float) -> None:
+        """Hold drive torque ``u`` (N·m) from now on."""
+        self.torque = finite("drive_torque", u)
+
+    def set_wob(self, wob: float) -> None:
+        """Weight on bit ``wob`` (N) from now on; 0 lifts the bit off bottom."""
+        self.wob = non_negative("wob", wob)
+
+    def advance(self, t_end: float) -> None:
+        """Integrate to ``t_end`` (s) with the held torque and WOB."""
+        if t_end < self.stepper.t:
+            raise ParameterError(f"t_end = {t_end!r} s is before the plant's time {self.t!r} s")
+        self.stepper.advance(t_end, self.torque, self.wob)
+
+    def _at_joints(self, v: np.ndarray) -> tuple[float, ...]:
+        i, w = self._ji, self._jw
+        return tuple(float(a) for a in (1.0 - w) * v[i] + w * v[i + 1])
+
+    def sample(self) -> DistributedSample:
+        s = self.stepper
+        return DistributedSample(
+            t=s.t,
+            position=self._at_joints(s.phi),
+            velocity=self._at_joints(s.omega),
+            joint_names=self.joint_names,
+            drive_torque=self.torque,
+            surface_torque=s.surface_torque,
+            bit_torque=s.bit_torque if self.wob > 0.0 else 0.0,
+            wob=self.wob,
+            mode=s.bit_mode,
+        )
+
+    def profile(self) -> Profile:
+        """Angle, speed and torque along the string now (copies)."""
+        s, m = self.stepper, self.mesh
+        torque = m.stiffness * (s.phi[:-1] - s.phi[1:])
+        mid = 0.5 * (m.node_depth[:-1] + m.node_depth[1:])
+        return Profile(m.node_depth.copy(), s.phi.copy(), s.omega.copy(), torque, mid)
+
+    def counters(self) -> dict[str, int]:
+        s = self.stepper
+        return {
+            "n_steps": s.n_steps,
+            "n_substeps": s.n_substeps,
+            "n_bit_sticks": s.n_bit_sticks,
+            "n_bit_slips": s.n_bit_slips,
+            "n_stuck_nodes": int(s.stuck.sum()),
+        }
