@@ -157,7 +157,7 @@ class DistributedStepper:
         return o
 
     # ------------------------------------------------------------------ stepping
-    def advance(self, t_end: float, torque: float, wob: float,
+    def advance(self, t_end: float, torque: float | tuple[float, float], wob: float,
                 top_speed: tuple[float, float] | None = None) -> None:
         """Integrate from ``self.t`` to ``t_end`` with the inputs held.
 
@@ -165,8 +165,10 @@ class DistributedStepper:
         ----------
         t_end : float, s
             ``>= self.t``; equal does nothing.
-        torque : float, N·m
-            Drive torque on the top drive (ignored when ``top_speed`` is given).
+        torque : float or (float, float), N·m
+            Drive torque on the top drive, held; or a pair: linear from the first value at
+            ``self.t`` to the second at ``t_end`` (an observer fed sampled torques).
+            Ignored when ``top_speed`` is given.
         wob : float, N
             Weight on bit; 0 is a bit off bottom (no rock torque).
         top_speed : (float, float), optional, rad/s
@@ -179,7 +181,10 @@ class DistributedStepper:
             raise ParameterError(
                 f"t_end = {t_end!r} s is before the stepper's time {self.t!r} s: time only advances"
             )
-        u = finite("torque", torque)
+        if isinstance(torque, tuple):
+            u0, u1 = finite("torque[0]", torque[0]), finite("torque[1]", torque[1])
+        else:
+            u0 = u1 = finite("torque", torque)
         wob = non_negative("wob", wob)
         if span == 0.0:
             return
@@ -196,12 +201,15 @@ class DistributedStepper:
         t0 = self.t
         bit = self.mesh.string.bit
         ts = bit.static_torque(wob)
+        ramp = u1 != u0 or top_speed is not None
+        u, v_top = u0, None
         for i in range(nb):
             for j in range(n_sub):
-                v_top = None
-                if top_speed is not None:  # speed at the middle of the sub-step
+                if ramp:  # inputs at the middle of the sub-step
                     s = (i * n_sub + j + 0.5) / (nb * n_sub)
-                    v_top = top_speed[0] + s * (top_speed[1] - top_speed[0])
+                    u = u0 + s * (u1 - u0)
+                    if top_speed is not None:
+                        v_top = top_speed[0] + s * (top_speed[1] - top_speed[0])
                 self._substep(ops, u, wob, ts, bit, v_top)
             self.n_steps += 1
             self.t = t0 + (i + 1) * h if i + 1 < nb else t_end

@@ -196,6 +196,31 @@ class StringMesh:
         w = (d - self.node_depth[i]) / (self.node_depth[i + 1] - self.node_depth[i])
         return i, np.clip(w, 0.0, 1.0)
 
+    def natural_frequencies(self, count: int = 1, *, top: str = "fixed", bit: str = "free"
+                            ) -> np.ndarray:
+        """Lowest ``count`` natural angular frequencies (rad/s) of the undamped chain, with
+        the top drive and the bit each ``fixed`` (held) or ``free``.
+
+        ``top fixed, bit free`` is the string a stiff speed-controlled drive rings in while
+        the bit slides; ``top fixed, bit fixed`` its stuck-bit mode (the stick-slip tuning
+        frequencies of SoftSpeed-type drives).
+        """
+        for key, v in (("top", top), ("bit", bit)):
+            if v not in ("fixed", "free"):
+                raise ParameterError(f"{key} = {v!r}: must be 'fixed' or 'free'")
+        k, m = self.stiffness, self.mass
+        diag = np.zeros(len(m))
+        diag[:-1] += k
+        diag[1:] += k
+        lo = 1 if top == "fixed" else 0
+        hi = len(m) - 1 if bit == "fixed" else len(m)
+        mm = m[lo:hi]
+        d = diag[lo:hi] / mm
+        e = -k[lo:hi - 1] / np.sqrt(mm[:-1] * mm[1:])
+        n = min(int(count), len(mm))
+        lam = eigvalsh_tridiagonal(d, e, select="i", select_range=(0, n - 1))
+        return np.sqrt(np.maximum(lam, 0.0))
+
     def kinetic_energy(self, omega: np.ndarray) -> float:
         """``½ Σ m ω²``, J."""
         return 0.5 * float(self.mass @ (omega * omega))
