@@ -93,7 +93,7 @@ class BitSpeedObserver:
 
     def __init__(self, string: DistributedString, *, cells: int | None = None,
                  cell_time: float | None = None, physics_step: float = 1e-3, wob: float = 0.0,
-                 tau: float | None = None, adapt_gain: float = 0.05,
+                 tau: float | None = None, adapt_gain: float = 0.5,
                  scale_limits: tuple[float, float] = (0.25, 4.0)) -> None:
         if not isinstance(string, DistributedString):
             raise ParameterError(f"string = {string!r}: must be a DistributedString")
