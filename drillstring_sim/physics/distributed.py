@@ -60,6 +60,7 @@ class SubstepOps(NamedTuple):
     cap: np.ndarray        # Δt F_s / m, rad/s: speed the static wall torque stops in Δt
     slide_hi: np.ndarray   # Δt F_s / m (= cap): sliding impulse at the static level
     slide_lo: np.ndarray   # Δt F_s (μd / μs) / m: sliding impulse at the dynamic level
+    slide_d: np.ndarray    # slide_hi − slide_lo
 
 
 class DistributedStepper:
@@ -147,8 +148,8 @@ class DistributedStepper:
             m = self.mesh
             b = dt / m.mass
             cap = b * m.wall_static
-            o = SubstepOps(dt, b, 1.0 / (1.0 + dt * self._c / m.mass), cap, cap,
-                           cap * self._ratio)
+            lo = cap * self._ratio
+            o = SubstepOps(dt, b, 1.0 / (1.0 + dt * self._c / m.mass), cap, cap, lo, cap - lo)
             for arr in o[1:]:
                 arr.setflags(write=False)
             if len(self._ops) > 8:  # a caller varying its step: keep the cache bounded
@@ -234,15 +235,14 @@ class DistributedStepper:
         # sliding impulse per node (speed units), from the speed before the kick
         np.abs(omega, out=sp)
         law = self._law
-        if law == "threshold":
+        if law == "threshold":  # static level below the threshold speed, dynamic above
             np.less(sp, self.mesh.string.wall.threshold_speed, out=mask)
-            np.copyto(imp, o.slide_lo)
-            np.copyto(imp, o.slide_hi, where=mask)
+            np.multiply(o.slide_d, mask, out=imp)
+            imp += o.slide_lo
         elif law == "karnopp_stribeck":
             sp *= -self.mesh.string.wall.stribeck_decay
             np.exp(sp, out=sp)
-            np.subtract(o.slide_hi, o.slide_lo, out=imp)
-            imp *= sp
+            np.multiply(o.slide_d, sp, out=imp)
             imp += o.slide_lo
         elif law == "karnopp_coulomb":
             np.copyto(imp, o.slide_lo)
@@ -255,24 +255,25 @@ class DistributedStepper:
             slide_bit = bn * self._bit_mu(abs(float(omega[-1])), bit.friction) * wob * bit.radius
             imp[-1] += slide_bit
             cap_bit += bn * ts
-        # Moreau: stick where the static level stops the node within the sub-step
+        # Moreau: stick where the static level stops the node within the sub-step (`mask`
+        # now marks the nodes that slide)
         np.abs(vs, out=sp)
-        np.less_equal(sp, o.cap, out=mask)
-        mask[-1] = sp[-1] <= cap_bit
+        np.greater(sp, o.cap, out=mask)
+        mask[-1] = sp[-1] > cap_bit
         v_bit_pred = vs[-1]
         np.sign(vs, out=sp)
         sp *= imp
         vs -= sp
         vs *= o.a
-        vs[mask] = 0.0
+        vs *= mask
         if v_top is not None:
             vs[0] = v_top
-            mask[0] = False
+            mask[0] = True
         np.copyto(omega, vs)
         np.multiply(vs, o.dt, out=vs)
         phi += vs
-        self._bit_bookkeeping(mask[-1], v_bit_pred, o, ts, slide_bit, wob)
-        np.copyto(self.stuck, mask)
+        np.logical_not(mask, out=self.stuck)
+        self._bit_bookkeeping(bool(self.stuck[-1]), v_bit_pred, o, ts, slide_bit, wob)
         self.drive_torque = u
 
     def _bit_bookkeeping(self, stuck: bool, v_pred: float, o: SubstepOps, ts: float,

@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -175,3 +177,18 @@ def test_same_inputs_same_numbers_however_the_run_is_cut():
     c.advance(0.3, 9000.0, 0.0)
     assert np.array_equal(a.x, b.x) and np.array_equal(a.x, c.x)
     assert a.n_substeps == b.n_substeps == c.n_substeps
+
+
+@pytest.mark.parametrize("top, bit, modes", [
+    ("fixed", "free", lambda n: (2 * n - 1) / 2),   # quarter-wave modes
+    ("fixed", "fixed", lambda n: n),                # half-wave modes
+    ("free", "free", lambda n: n - 1),              # rigid rotation, then half-wave modes
+])
+def test_natural_frequencies_closed_form(top, bit, modes):
+    # a uniform pipe with a negligible top-drive inertia: ω_n = modes(n) π c / L; the
+    # lumped chain's dispersion, (ω τ)² / 24 relative, is below 1e-4 on 2000 elements
+    string = DistributedString((PIPE,), top_drive=TopDrive(1e-6), wall=NO_WALL)
+    mesh = StringMesh(string, 2000)
+    got = mesh.natural_frequencies(3, top=top, bit=bit)
+    want = np.array([modes(n) for n in (1, 2, 3)]) * math.pi * PIPE.wave_speed / PIPE.length
+    np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-9)
