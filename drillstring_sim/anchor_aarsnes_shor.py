@@ -60,8 +60,9 @@ _NB = "python/main.ipynb, stored output"
 WELL_B = {
     # cell 5 prints it: the twist at which the whole string breaks free
     "break_away_rotation": Reference(-27.432806491615665, "rad", f"{_NB} of cell 5 (phiMax_TD)"),
-    # cumtrapz of P_thresProfile / C_thresProfile (MAIN.m, notebook cell 4); fig20's dashed
-    # line; recomputed from the parameter file's formula (the notebook prints no value)
+    # cumtrapz of P_thresProfile / C_thresProfile (MAIN.m, notebook cell 4), recomputed here
+    # from the parameter file's formula: the notebook prints no value (fig20 draws it as a
+    # dashed line, whose stored points were not read)
     "break_away_torque": Reference(19531.0174047259, "N·m",
                                    "MAIN.m tauMax(1), from parameters_WellB.m"),
 }
