@@ -8,13 +8,12 @@ or ``distributed`` (this module). A distributed plant's parameters (node
     string_model: distributed
     cells: 1000                      # elements of the lumped chain, or
     cell_time: 0.001                 # s: elements by travel time (then cells is ignored)
-    sections:                        # surface first; a list of maps ...
-      - {name: drill_pipe, length: 2270.0, od: 0.146529, id: 0.123024,
-         density: 7850.0, shear_modulus: 61.0e9}
-      - {name: bha, length: 230.0, od: ..., id: ..., density: ..., shear_modulus: ...,
-         contact_od: ...}            # optional: diameter touching the wall
-    # ... or, for rclpy (no lists of maps in ROS parameters): section_names: [drill_pipe, bha]
-    # with sections.drill_pipe.length etc.
+    section_names: [drill_pipe, bha] # surface first; each section's numbers under its name
+    sections:
+      drill_pipe: {length: 2270.0, od: 0.146529, id: 0.123024, density: 7850.0,
+                   shear_modulus: 61.0e9}
+      bha: {length: 230.0, od: ..., id: ..., density: ..., shear_modulus: ...,
+            contact_od: ...}         # optional: diameter touching the wall
     top_drive: {inertia: 2900.0, damping: 0.0}
     wall: {law: threshold, mu_static: 0.3, mu_dynamic: 0.195, threshold_speed: 1.5,
            stribeck_decay: 0.9, gravity: 9.81, mud_density: 0.0}
@@ -26,6 +25,10 @@ or ``distributed`` (this module). A distributed plant's parameters (node
     wob: 0.0                         # N; 0 = bit off bottom
     physics_step: 0.001              # and the plant's run-time settings as for lumped
 
+The sections are named maps, not a list of maps: a ROS 2 parameter list holds scalars only
+(rcl's rule, :mod:`drillstring_common.ros.params_file`), so ``section_names`` gives the order
+and ``sections.<name>.<key>`` the numbers; the file loads as it is into rclpy.
+
 Unknown names are errors, and every value is checked when the dataclasses are built.
 """
 
@@ -35,9 +38,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from drillstring_sim.errors import ConfigError, DrillStringError
-from drillstring_sim.params_file import load_params, node_params
-from drillstring_sim.physics._checks import finite, non_negative, positive
+from drillstring_common.checks import finite, non_negative, positive
+from drillstring_common.errors import ConfigError, DrillStringError
+from drillstring_common.ros.params_file import load_params
+from drillstring_common.ros.topics import PLANT_FQN
 from drillstring_sim.physics.distributed_mesh import StringMesh
 from drillstring_sim.physics.distributed_params import (
     Bit,
@@ -49,9 +53,9 @@ from drillstring_sim.physics.distributed_params import (
 )
 from drillstring_sim.physics.friction import FrictionParams
 from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
+from drillstring_sim.scenario import node_values
 
 STRING_MODELS = ("lumped", "distributed")
-PLANT_NODE = "drillstring_plant"
 
 
 @dataclass(frozen=True)
@@ -109,7 +113,7 @@ _BIT_KEYS = ({f"bit.{k}" for k in ("radius", "inertia", "law")}
              | {f"bit.{f.name}" for f in fields(FrictionParams)})
 _RUN_KEYS = {f.name for f in fields(DistributedPlantConfig)} - {"string", "mesh"}
 DISTRIBUTED_PARAMETERS: frozenset[str] = frozenset(
-    {"string_model", "sections", "section_names", "inclination.md", "inclination.angle",
+    {"string_model", "section_names", "inclination.md", "inclination.angle",
      "damping_rate"} | _TOP_KEYS | _WALL_KEYS | _BIT_KEYS | _RUN_KEYS
 )
 
@@ -173,9 +177,10 @@ def distributed_config_from_params(params: Mapping[str, Any], *, where: str = ""
         raise ConfigError(f"{prefix}{e}") from None
 
 
-def load_well(path, *, node: str = PLANT_NODE) -> DistributedPlantConfig:
-    """Read a well preset (a ROS 2 parameter file, ``config/wells/*.yaml``)."""
-    cfg = plant_config_for(node_params(load_params(path), node), where=str(path))
+def load_well(path, *, fqn: str = PLANT_FQN) -> DistributedPlantConfig:
+    """Read a well preset (a ROS 2 parameter file, ``config/wells/*.yaml``): the parameters
+    it gives the plant node ``fqn`` (rcl's node matching)."""
+    cfg = plant_config_for(node_values(load_params(path), fqn), where=str(path))
     if not isinstance(cfg, DistributedPlantConfig):
         raise ConfigError(f"{path}: string_model is not 'distributed': not a well preset")
     return cfg
@@ -187,25 +192,9 @@ def _group(params: Mapping[str, Any], head: str) -> dict[str, Any]:
 
 
 def _sections(params, named: set[str], prefix: str) -> tuple[Section, ...]:
-    if "sections" in params and named:
-        raise ConfigError(f"{prefix}sections: give either a list of maps or sections.<name>.*, "
-                          "not both")
-    if "sections" in params:
-        raw = params["sections"]
-        if not isinstance(raw, list) or not all(isinstance(s, Mapping) for s in raw):
-            raise ConfigError(f"{prefix}sections = {raw!r}: must be a list of maps")
-        out = []
-        for i, s in enumerate(raw):
-            extra = sorted(set(s) - _SECTION_KEYS)
-            if extra:
-                raise ConfigError(f"{prefix}sections[{i}]: unknown key(s) {', '.join(extra)}; "
-                                  f"valid: {', '.join(sorted(_SECTION_KEYS))}")
-            out.append(_section(s, f"sections[{i}]", prefix))
-        return tuple(out)
     order = params.get("section_names")
     if order is None:
-        raise ConfigError(f"{prefix}no sections: give sections (a list of maps) or "
-                          "section_names with sections.<name>.*")
+        raise ConfigError(f"{prefix}no sections: give section_names with sections.<name>.*")
     if not isinstance(order, list) or not all(isinstance(n, str) for n in order):
         raise ConfigError(f"{prefix}section_names = {order!r}: must be a list of strings")
     listed = {k.split(".")[1] for k in named}

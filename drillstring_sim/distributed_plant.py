@@ -16,9 +16,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from drillstring_common.checks import finite, non_negative
+from drillstring_common.errors import ParameterError
 from drillstring_sim.distributed_config import DistributedPlantConfig
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import finite, non_negative
 from drillstring_sim.physics.distributed import DistributedStepper
 from drillstring_sim.physics.model import MODE_NAMES
 

@@ -38,8 +38,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import finite, non_negative, positive
+from drillstring_common.checks import finite, non_negative, positive
+from drillstring_common.errors import ParameterError
 from drillstring_sim.physics.distributed import DistributedStepper
 from drillstring_sim.physics.distributed_mesh import StringMesh
 from drillstring_sim.physics.distributed_params import DistributedString, TopDrive

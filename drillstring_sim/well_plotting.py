@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from drillstring_sim.errors import ParameterError
+from drillstring_common.errors import ParameterError
 from drillstring_sim.well_runs import WellRun
 
 if TYPE_CHECKING:

@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drillstring_control.base import Controller, Measurement
+from drillstring_common.checks import positive
+from drillstring_common.errors import ParameterError
+from drillstring_common.measurement import Measurement
+from drillstring_control.base import Controller
 from drillstring_sim.distributed_plant import DistributedPlantCore, DistributedSample
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import positive
 
 #: ``drive(t, sample) -> torque`` N·m, called at each control instant.
 Drive = Callable[[float, DistributedSample], float]

@@ -29,21 +29,21 @@ from typing import Any
 
 import yaml
 
-from drillstring_control.base import Controller, StatefulController
-from drillstring_control.config import controller_from_params
+from drillstring_common.checks import positive
+from drillstring_common.errors import ConfigError, DrillStringError
+from drillstring_common.ros.params_file import load_params
+from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
+from drillstring_control.registry import ControllerSpec, is_stateful
 from drillstring_sim.anchor_aarsnes_shor import AnchorSpeedLoop
 from drillstring_sim.distributed_config import (
-    PLANT_NODE,
     DistributedPlantConfig,
     distributed_config_from_params,
 )
 from drillstring_sim.distributed_plant import DistributedPlantCore, DistributedSample
-from drillstring_sim.errors import ConfigError, DrillStringError
-from drillstring_sim.params_file import load_params, node_params
-from drillstring_sim.physics._checks import positive
+from drillstring_sim.scenario import _check_schedule as check_schedule
+from drillstring_sim.scenario import node_values
 from drillstring_sim.well_runs import Drive, WellRun, controller_drive, run_well
 
-CONTROLLER_NODE = "drillstring_controller"
 WELL_SCENARIO_KEYS = frozenset({"name", "description", "params_file", "duration",
                                 "physics_step", "control_period", "plant", "drive",
                                 "controller", "wob_schedule"})
@@ -60,7 +60,8 @@ class WellScenario:
     plant : DistributedPlantConfig
     duration, control_period : float, s
     drive : dict or None        AnchorSpeedLoop arguments (target rad/s, kp, ki, lag s)
-    controller : dict or None   drillstring_controller parameters (flat names)
+    controller : ControllerSpec or None   the law (the params file's drillstring_controller
+        parameters under the scenario's ``controller:`` block)
     wob_schedule : tuple of (t s, WOB N)
     """
 
@@ -69,47 +70,46 @@ class WellScenario:
     duration: float
     control_period: float = 0.01
     drive: dict | None = None
-    controller: dict | None = None
+    controller: ControllerSpec | None = None
     wob_schedule: tuple[tuple[float, float], ...] = ()
     description: str = ""
 
-    def make_controller(self) -> Controller | None:
-        """A fresh controller (None without one)."""
-        if self.controller is None:
-            return None
-        return controller_from_params(self.controller, where=f"{self.name}: controller")
-
     def make_drive(self) -> Drive:
         """A fresh drive for one run (stateful laws start from scratch)."""
-        law = self.make_controller()
         first = None if self.drive is None else AnchorSpeedLoop(
             **{k: v for k, v in self.drive.items() if k != "law"}, dt=self.control_period)
-        if law is None:
+        if self.controller is None:
             return first
         if first is None:
-            return controller_drive(law, self.control_period)
-        return HandOver(first, law, self.control_period)
+            return controller_drive(self.controller.build(), self.control_period)
+        return HandOver(first, self.controller, self.control_period)
 
 
 class HandOver:
-    """A drive until a law's ``t_on``, then the law; a law with state (integral, filter)
-    starts from the drive's last torque."""
+    """A drive until the law's ``t_on``, then the law.
 
-    def __init__(self, first: Drive, law: Controller, period: float) -> None:
-        self.first, self.law, self.t_on = first, law, law.t_on
-        self.second = controller_drive(law, period)
+    The law is built at the switch; a law with state (integral, filter) is built with
+    ``u0`` = the drive's last torque, so its integral starts there (bumpless).
+    """
+
+    def __init__(self, first: Drive, law: ControllerSpec, period: float) -> None:
+        if law.t_on is None:
+            raise ConfigError(f"controller {law.law!r} has no t_on: a drive hands over only to "
+                              "a law that switches on")
+        self.first, self.spec, self.t_on = first, law, law.t_on
+        self.period = positive("control_period", period)
+        self.second: Drive | None = None
         self.last = 0.0
-        self.switched = False
 
     def __call__(self, t: float, s: DistributedSample) -> float:
         if t < self.t_on:
             self.last = self.first(t, s)
             return self.last
-        if not self.switched:
-            self.switched = True
-            if isinstance(self.law, StatefulController):  # bumpless: the integral starts here
-                self.law.u0 = self.last
-                self.law.reset()
+        if self.second is None:
+            law = self.spec.build()
+            if is_stateful(law):
+                law = self.spec.with_values({"u0": self.last}).build()
+            self.second = controller_drive(law, self.period)
         return self.second(t, s)
 
 
@@ -140,7 +140,7 @@ def well_scenario_from_mapping(doc: Any, *, where: str = "<well scenario>",
     if not pf.is_absolute() and base_dir is not None:
         pf = base_dir / pf
     params = load_params(pf)
-    plant_p = {**node_params(params, PLANT_NODE), **dict(doc.get("plant") or {})}
+    plant_p = {**node_values(params, PLANT_FQN), **dict(doc.get("plant") or {})}
     if "physics_step" in doc:
         plant_p["physics_step"] = doc["physics_step"]
     plant = distributed_config_from_params(plant_p, where=f"{where}: plant")
@@ -158,7 +158,8 @@ def well_scenario_from_mapping(doc: Any, *, where: str = "<well scenario>",
     if ctrl is not None:
         if not isinstance(ctrl, Mapping):
             raise ConfigError(f"{where}: controller must be a map of parameters")
-        ctrl = {**node_params(params, CONTROLLER_NODE), **dict(ctrl)}
+        ctrl = ControllerSpec.from_params({**node_values(params, CONTROLLER_FQN), **ctrl},
+                                          where=f"{where}: controller")
     if drive is None and ctrl is None:
         raise ConfigError(f"{where}: give a drive, a controller or both")
     try:
@@ -166,7 +167,7 @@ def well_scenario_from_mapping(doc: Any, *, where: str = "<well scenario>",
             name=str(doc["name"]), plant=plant, duration=positive("duration", doc["duration"]),
             control_period=positive("control_period", doc.get("control_period", 0.01)),
             drive=drive, controller=ctrl,
-            wob_schedule=tuple((float(a), float(b)) for a, b in doc.get("wob_schedule") or ()),
+            wob_schedule=check_schedule(doc.get("wob_schedule") or ()),
             description=str(doc.get("description", "")),
         )
         sc.make_drive()  # every parameter checked now, not at run time

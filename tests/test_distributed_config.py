@@ -6,29 +6,32 @@ from pathlib import Path
 
 import pytest
 
+from drillstring_common.errors import ConfigError
+from drillstring_common.ros.params_file import parse_params
+from drillstring_common.ros.topics import PLANT_FQN
 from drillstring_sim.distributed_config import (
     DistributedPlantConfig,
     distributed_config_from_params,
     load_well,
     plant_config_for,
 )
-from drillstring_sim.errors import ConfigError
-from drillstring_sim.params_file import parse_params
 from drillstring_sim.plant_config import PlantConfig
+from drillstring_sim.scenario import node_values
 from drillstring_sim.well_scenarios import load_well_scenario, well_scenario_from_mapping
 
 ROOT = Path(__file__).resolve().parents[1]
 WELLS = ROOT / "config" / "wells"
 
+PIPE = {"length": 1000.0, "od": 0.127, "id": 0.1086, "density": 7850.0,
+        "shear_modulus": 79.3e9}
+BHA = {"length": 100.0, "od": 0.17, "id": 0.07, "density": 7850.0, "shear_modulus": 79.3e9,
+       "contact_od": 0.2}
 BASE = {
     "string_model": "distributed",
     "cells": 40,
-    "sections": [
-        {"name": "pipe", "length": 1000.0, "od": 0.127, "id": 0.1086, "density": 7850.0,
-         "shear_modulus": 79.3e9},
-        {"name": "bha", "length": 100.0, "od": 0.17, "id": 0.07, "density": 7850.0,
-         "shear_modulus": 79.3e9, "contact_od": 0.2},
-    ],
+    "section_names": ["pipe", "bha"],
+    **{f"sections.pipe.{k}": v for k, v in PIPE.items()},
+    **{f"sections.bha.{k}": v for k, v in BHA.items()},
     "top_drive.inertia": 500.0,
     "wall.mu_static": 0.25,
     "wall.mu_dynamic": 0.2,
@@ -60,25 +63,23 @@ def test_flat_params_build_the_string():
     assert cfg.wob == 20000.0 and cfg.mesh.cells == 40
 
 
-def test_rclpy_form_equals_the_list_form():
-    nested = {k: v for k, v in BASE.items() if k != "sections"}
-    nested["section_names"] = ["pipe", "bha"]
-    for s in BASE["sections"]:
-        for k, v in s.items():
-            if k != "name":
-                nested[f"sections.{s['name']}.{k}"] = v
-    assert distributed_config_from_params(nested).string == distributed_config_from_params(
-        BASE).string
+def test_section_order_is_section_names():
+    flipped = distributed_config_from_params({**BASE, "section_names": ["bha", "pipe"]})
+    assert [s.name for s in flipped.string.sections] == ["bha", "pipe"]
+    assert flipped.string.sections[0].length == 100.0
 
 
 @pytest.mark.parametrize(
     "change, needle",
     [
         ({"wall.mu_statik": 0.3}, "unknown distributed-plant parameter.*wall.mu_statik"),
-        ({"sections": "pipe"}, "must be a list of maps"),
-        ({"sections": [{"name": "p", "length": 10.0}]}, r"sections\[0\]: missing key"),
-        ({"sections": [{**BASE["sections"][0], "colour": "red"}]}, "unknown key.*colour"),
-        ({"sections": [{**BASE["sections"][0], "od": -1.0}]}, "section 'pipe': od"),
+        # a list of maps is no ROS 2 parameter: the sections are named maps
+        ({"sections": [PIPE]}, "unknown distributed-plant parameter.*sections"),
+        ({"section_names": "pipe"}, "section_names = 'pipe': must be a list of strings"),
+        ({"section_names": ["pipe"]}, r"sections.bha.\*: 'bha' is not in section_names"),
+        ({"section_names": ["pipe", "bha", "hwdp"]}, "sections.hwdp: missing key"),
+        ({"sections.pipe.colour": "red"}, "unknown distributed-plant parameter.*colour"),
+        ({"sections.pipe.od": -1.0}, "section 'pipe': od"),
         ({"wall.law": "lugre"}, "wall.law = 'lugre' is unknown"),
         ({"cells": 1}, "cells = 1"),
         ({"wob": -5.0}, "wob"),
@@ -109,7 +110,7 @@ def test_string_model_selects_the_model():
 def test_preset_text_round_trip():
     text = (WELLS / "aarsnes_shor_well_b.yaml").read_text(encoding="utf-8")
     doc = parse_params(text)
-    cfg = plant_config_for(doc["drillstring_plant"])
+    cfg = plant_config_for(node_values(doc, PLANT_FQN))
     assert cfg == load_well(WELLS / "aarsnes_shor_well_b.yaml")
 
 

@@ -4,7 +4,9 @@ The plant runs the ``well_b_softspeed`` scenario (stick-slip under a stiff speed
 by SoftSpeed from 30 s); the observer gets only the top-drive speed and surface torque every
 10 ms, and the WOB. Bounds are about twice the errors measured by
 ``benchmarks/observer_errors.py`` (model = plant: rms 0.19 rad/s in stick-slip, 0.016 after
-the cure; the naive "bit = top drive" estimate: 9.3 and 0.23).
+the cure; the naive "bit = top drive" estimate: 9.3 and 0.23). To keep the suite short, the
+runs started late stop at 90 s (window 60-90 s: rms 0.025 started at 20 s; with the rock
+trim 0.045, the trim at 1.2496 by then).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillstring_sim.errors import ParameterError
+from drillstring_common.errors import ParameterError
 from drillstring_sim.observer import BitSpeedObserver
 from drillstring_sim.physics.friction import FrictionParams
 from drillstring_sim.well_scenarios import load_well_scenario, run_well_scenario
@@ -24,7 +26,7 @@ from drillstring_sim.well_scenarios import load_well_scenario, run_well_scenario
 SCENARIO = (Path(__file__).resolve().parents[1] / "config" / "wells" / "scenarios"
             / "well_b_softspeed.yaml")
 WOB = 60e3
-STICK_SLIP, CURED = (10.0, 30.0), (60.0, 120.0)
+STICK_SLIP, CURED, CURED_SHORT = (10.0, 30.0), (60.0, 120.0), (60.0, 90.0)
 
 pytestmark = pytest.mark.slow
 
@@ -39,11 +41,12 @@ def run(scenario):
     return run_well_scenario(scenario)
 
 
-def _estimate(run, string, start=0.0, **kw):
+def _estimate(run, string, start=0.0, stop=None, **kw):
     obs = BitSpeedObserver(string, wob=WOB, **kw)
     est = np.full(len(run.t), np.nan)
     scale = np.full(len(run.t), np.nan)
-    for k in range(round(start / 0.01), len(run.t)):
+    end = len(run.t) if stop is None else round(stop / 0.01) + 1
+    for k in range(round(start / 0.01), end):
         e = obs.update(run.t[k], run.top_drive_speed[k], run.surface_torque[k])
         est[k], scale[k] = e.bit_speed, e.rock_scale
     return est, scale
@@ -79,8 +82,8 @@ def test_a_coarser_model_still_tracks(run, scenario):
 
 
 def test_started_mid_run_it_converges(run, scenario):
-    est, _ = _estimate(run, scenario.plant.string, start=20.0)
-    assert _err(run, est, CURED)[0] < 0.04
+    est, _ = _estimate(run, scenario.plant.string, start=20.0, stop=CURED_SHORT[1])
+    assert _err(run, est, CURED_SHORT)[0] < 0.04
 
 
 def test_rock_trim_corrects_a_wrong_bit_model(scenario):
@@ -88,10 +91,11 @@ def test_rock_trim_corrects_a_wrong_bit_model(scenario):
     f = st.bit.friction
     rough = replace(st, bit=replace(st.bit, friction=FrictionParams(
         1.25 * f.mu_static, 1.25 * f.mu_dynamic, f.stribeck_decay, f.stick_band)))
-    run = run_well_scenario(scenario, plant=replace(scenario.plant, string=rough))
-    est_off, _ = _estimate(run, st, adapt_gain=0.0)
+    run = run_well_scenario(replace(scenario, duration=CURED_SHORT[1]),
+                            plant=replace(scenario.plant, string=rough))
+    est_off, _ = _estimate(run, st, start=50.0, adapt_gain=0.0)
     est_on, scale = _estimate(run, st)
-    off, on = _err(run, est_off, CURED)[0], _err(run, est_on, CURED)[0]
+    off, on = _err(run, est_off, CURED_SHORT)[0], _err(run, est_on, CURED_SHORT)[0]
     assert off > 1.0            # a 25 % rock-torque error biases the copy's bit speed
     assert on < 0.08 and on < 0.1 * off
     assert scale[-1] == pytest.approx(1.25, rel=0.02)

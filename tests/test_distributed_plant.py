@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from drillstring_common.errors import ParameterError
+from drillstring_control.registry import ControllerSpec
 from drillstring_control.softspeed import SoftSpeedController
 from drillstring_sim.distributed_config import load_well
 from drillstring_sim.distributed_plant import DistributedPlantCore
-from drillstring_sim.errors import ParameterError
 from drillstring_sim.physics.model import SLIP_POS, STICK
 from drillstring_sim.well_runs import controller_drive, measurement, run_well, torque_cycles
 from drillstring_sim.well_scenarios import HandOver
@@ -101,7 +102,7 @@ def test_run_well_records_the_held_command(cfg):
 
 def test_hand_over_is_bumpless(cfg):
     law = SoftSpeedController(kp=1000.0, ki=3000.0, vd=5.0, u0=0.0, t_on=1.0)
-    drive = HandOver(lambda t, s: 12345.0, law, 0.01)
+    drive = HandOver(lambda t, s: 12345.0, ControllerSpec.of(law), 0.01)
     core = DistributedPlantCore(cfg)
     r = run_well(core, drive, 1.5, 0.01)
     k = int(np.argmax(r.t >= 1.0))

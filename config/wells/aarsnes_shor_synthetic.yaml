@@ -6,18 +6,19 @@
 # the file's friction fCol multiplies rho A r sin(inc) without g, i.e. it is mu * g: taken as
 # mu = 0.3 with g = 9.81 and fRat = 0.65 as MAIN.m's Well B. The file's BHA polar moment has
 # no extra factor pi (unlike Wells A and B).
-drillstring_plant:
+/**/drillstring_plant:
   ros__parameters:
     string_model: distributed
     cell_time: 0.001              # s: one element per 1 ms of wave travel
-    sections:
-      - {name: drill_pipe, length: 2769.54, od: 0.146529, id: 0.123024, density: 7850.0, shear_modulus: 61.0e+9}  # m, m, m, kg/m^3, Pa
-      - {name: bha_1, length: 19.080, od: 0.150167, id: 0.096799, density: 7850.0, shear_modulus: 67.0e+9}
-      - {name: bha_2, length: 10.240, od: 0.206375, id: 0.076200, density: 7850.0, shear_modulus: 67.0e+9}
-      - {name: bha_3, length: 57.240, od: 0.150167, id: 0.096799, density: 7850.0, shear_modulus: 67.0e+9}
-      - {name: bha_4, length: 9.750, od: 0.206248, id: 0.069850, density: 7850.0, shear_modulus: 67.0e+9}
-      - {name: bha_5, length: 95.400, od: 0.150167, id: 0.096799, density: 7850.0, shear_modulus: 67.0e+9}
-      - {name: bha_6, length: 38.750, od: 0.222392, id: 0.095964, density: 7850.0, shear_modulus: 67.0e+9}
+    section_names: [drill_pipe, bha_1, bha_2, bha_3, bha_4, bha_5, bha_6]   # surface first
+    sections:                     # by name: m, m, m, kg/m^3, Pa
+      drill_pipe: {length: 2769.54, od: 0.146529, id: 0.123024, density: 7850.0, shear_modulus: 61.0e+9}
+      bha_1: {length: 19.080, od: 0.150167, id: 0.096799, density: 7850.0, shear_modulus: 67.0e+9}
+      bha_2: {length: 10.240, od: 0.206375, id: 0.076200, density: 7850.0, shear_modulus: 67.0e+9}
+      bha_3: {length: 57.240, od: 0.150167, id: 0.096799, density: 7850.0, shear_modulus: 67.0e+9}
+      bha_4: {length: 9.750, od: 0.206248, id: 0.069850, density: 7850.0, shear_modulus: 67.0e+9}
+      bha_5: {length: 95.400, od: 0.150167, id: 0.096799, density: 7850.0, shear_modulus: 67.0e+9}
+      bha_6: {length: 38.750, od: 0.222392, id: 0.095964, density: 7850.0, shear_modulus: 67.0e+9}
     top_drive: {inertia: 2900.0, damping: 0.0}          # kg m^2, N m s/rad
     wall: {law: threshold, mu_static: 0.3, mu_dynamic: 0.195, threshold_speed: 1.0, gravity: 9.81, mud_density: 0.0}
     inclination:

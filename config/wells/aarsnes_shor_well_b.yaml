@@ -10,21 +10,22 @@
 #   smallest OD first); the anchor averages them into one 230 m section (its Lc = 230) and its
 #   averaged polar moment carries an extra factor pi (Jc = pi * sum(L pi (OD^4 - ID^4)/32)/sum L);
 # * the anchor's scheme uses the pipe's wave speed sqrt(Gp/rho) in the collars as well.
-drillstring_plant:
+/**/drillstring_plant:
   ros__parameters:
     string_model: distributed
     cell_time: 0.001              # s: one element per 1 ms of wave travel (890 elements, about 2.8 m)
-    sections:                     # surface first
-      - name: drill_pipe
+    section_names: [drill_pipe, bha_1, bha_2, bha_3, bha_4]   # surface first
+    sections:                     # by name: m, m, m, kg/m^3, Pa
+      drill_pipe:
         length: 2240.92           # m: MD 2500 m minus the 259.08 m of BHA below
         od: 0.146529              # m: parameters_WellB.m Pro = .146529/2 (its comment swaps inner/outer)
         id: 0.123024              # m: Pri = .123024/2
         density: 7850.0           # kg/m^3: rho
         shear_modulus: 61.0e+9     # Pa: Gp
-      - {name: bha_1, length: 48.700, od: 0.150473, id: 0.096207, density: 7850.0, shear_modulus: 67.0e+9}   # m, m, m, kg/m^3, Pa (Gc)
-      - {name: bha_2, length: 114.800, od: 0.187322, id: 0.098912, density: 7850.0, shear_modulus: 67.0e+9}
-      - {name: bha_3, length: 56.700, od: 0.209550, id: 0.071438, density: 7850.0, shear_modulus: 67.0e+9}
-      - {name: bha_4, length: 38.880, od: 0.247280, id: 0.123391, density: 7850.0, shear_modulus: 67.0e+9}
+      bha_1: {length: 48.700, od: 0.150473, id: 0.096207, density: 7850.0, shear_modulus: 67.0e+9}   # m, m, m, kg/m^3, Pa (Gc)
+      bha_2: {length: 114.800, od: 0.187322, id: 0.098912, density: 7850.0, shear_modulus: 67.0e+9}
+      bha_3: {length: 56.700, od: 0.209550, id: 0.071438, density: 7850.0, shear_modulus: 67.0e+9}
+      bha_4: {length: 38.880, od: 0.247280, id: 0.123391, density: 7850.0, shear_modulus: 67.0e+9}
     top_drive:
       inertia: 2900.0             # kg m^2: I_TD, "actual top drive measured mass moment of inertia"
       damping: 0.0                # N m s/rad: none in the anchor

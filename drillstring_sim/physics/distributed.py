@@ -42,8 +42,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drillstring_sim.errors import IntegrationError, ParameterError
-from drillstring_sim.physics._checks import finite, non_negative
+from drillstring_common.checks import finite, non_negative
+from drillstring_common.errors import IntegrationError, ParameterError
 from drillstring_sim.physics.distributed_mesh import StringMesh
 from drillstring_sim.physics.friction import get_friction_law
 from drillstring_sim.physics.model import SLIP_NEG, SLIP_POS, STICK

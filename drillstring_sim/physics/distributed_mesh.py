@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import eigvalsh_tridiagonal
 
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import positive
+from drillstring_common.checks import positive
+from drillstring_common.errors import ParameterError
 from drillstring_sim.physics.distributed_params import DistributedString
 
 #: Gauss-Legendre nodes and weights on [0, 1] for the wall-load integrals.

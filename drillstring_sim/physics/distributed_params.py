@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drillstring_sim.errors import ParameterError, UnknownNameError
-from drillstring_sim.physics._checks import non_negative, positive
+from drillstring_common.checks import non_negative, positive
+from drillstring_common.errors import ParameterError, UnknownNameError
 from drillstring_sim.physics.friction import (
     DEFAULT_FRICTION_LAW,
     FrictionParams,

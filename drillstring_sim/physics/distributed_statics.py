@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drillstring_sim.physics._checks import finite
+from drillstring_common.checks import finite
 from drillstring_sim.physics.distributed_params import DistributedString
 
 #: Gauss-Legendre nodes on [0, 1] for the sub-interval integrals.

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import finite, non_negative, positive
+from drillstring_common.checks import finite, non_negative, positive
+from drillstring_common.errors import ParameterError
 
 
 @dataclass(frozen=True)

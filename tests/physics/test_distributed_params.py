@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drillstring_sim.errors import ParameterError, UnknownNameError
+from drillstring_common.errors import ParameterError, UnknownNameError
 from drillstring_sim.physics.distributed_mesh import StringMesh, allocate_cells
 from drillstring_sim.physics.distributed_params import (
     Bit,
