@@ -42,7 +42,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drillstring_common.checks import finite, non_negative
+from drillstring_common.checks import finite, non_negative, positive
 from drillstring_common.errors import IntegrationError, ParameterError
 from drillstring_sim.physics.distributed_mesh import StringMesh
 from drillstring_sim.physics.friction import get_friction_law
@@ -92,8 +92,7 @@ class DistributedStepper:
                  t0: float = 0.0, max_step: float = 1e-3) -> None:
         if not isinstance(mesh, StringMesh):
             raise ParameterError(f"mesh = {mesh!r}: must be a StringMesh")
-        if not (isinstance(max_step, (int, float)) and math.isfinite(max_step) and max_step > 0):
-            raise ParameterError(f"max_step = {max_step!r}: must be a finite number > 0 (s)")
+        max_step = positive("max_step", max_step)
         n = mesh.n_nodes
         x = np.zeros(2 * n) if x0 is None else np.array(x0, dtype=float)
         if x.shape != (2 * n,):
@@ -103,7 +102,7 @@ class DistributedStepper:
         if not np.all(np.isfinite(x)):
             raise ParameterError("x0: all states must be finite")
         self.mesh = mesh
-        self.max_step = float(max_step)
+        self.max_step = max_step
         self.t = finite("t0", t0)
         self._x = x
         self.phi = x[:n]

@@ -149,11 +149,7 @@ class StringMesh:
         """Static wall torque per node: the wall load integrated over the node's two half
         elements (4-point Gauss per half element; exact section lever arms)."""
         st = self.string
-        w = st.wall
-        per_section = np.array([
-            w.mu_static * w.gravity * max(s.density - w.mud_density, 0.0) * s.area
-            * s.contact_radius for s in st.sections
-        ])[idx]
+        per_section = st.section_wall_load()[idx]
         out = np.zeros(len(dx) + 1)
         for lo, sign in ((node_depth[:-1], 0), (node_depth[:-1] + 0.5 * dx, 1)):
             # half element [lo, lo + dx/2]: belongs to node e (first half) or e + 1 (second)

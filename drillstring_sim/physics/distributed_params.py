@@ -250,12 +250,16 @@ class DistributedString:
         depth = np.asarray(depth, dtype=float)
         k = np.clip(np.searchsorted(self.section_bounds(), depth, side="right") - 1,
                     0, len(self.sections) - 1)
+        return self.section_wall_load()[k] * np.sin(self.inclination.at(depth))
+
+    def section_wall_load(self) -> np.ndarray:
+        """Static wall-friction torque per metre of each section lying horizontal,
+        ``μs g (ρ − ρ_mud) A r_c``, N·m/m (times ``sin θ`` in an inclined hole)."""
         w = self.wall
-        per_section = np.array([
-            w.gravity * max(s.density - w.mud_density, 0.0) * s.area * s.contact_radius
-            for s in self.sections
+        return np.array([
+            w.mu_static * w.gravity * max(s.density - w.mud_density, 0.0) * s.area
+            * s.contact_radius for s in self.sections
         ])
-        return w.mu_static * per_section[k] * np.sin(self.inclination.at(depth))
 
 
 def _check_probes(probes: Sequence, length: float) -> tuple[tuple[str, float], ...]:
