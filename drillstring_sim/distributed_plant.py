@@ -6,6 +6,11 @@ hold either model. The joints it publishes are the top drive, the configured pro
 and the bit (:attr:`DistributedString.joint_names`), and its sample carries the surface
 torque (the torque in the pipe just below the top drive, what a torque sub and the
 Z-Torque law read).
+
+Effort per joint (what ``joint_states`` carries): the drive torque on the top drive, the rock
+torque on the bit (as the 4-disk plant), and at a probe the torque the pipe carries there
+(that of the element the probe lies in; the element below for a probe on a node). A probe at
+depth 0 is thus a torque sub: its effort is the surface torque.
 """
 
 from __future__ import annotations
@@ -33,6 +38,8 @@ class DistributedSample:
     position, velocity : tuple of float, rad and rad/s, one per joint (top drive first,
         then the probes in depth order, the bit last)
     joint_names : tuple of str
+    effort : tuple of float, N·m, one per joint: drive torque, pipe torque at each probe,
+        rock torque on the bit
     drive_torque : float, N·m     torque the drive applies to the top drive
     surface_torque : float, N·m   torque in the pipe just below the top drive
     bit_torque : float, N·m       rock torque on the bit (0 off bottom)
@@ -44,6 +51,7 @@ class DistributedSample:
     position: tuple[float, ...]
     velocity: tuple[float, ...]
     joint_names: tuple[str, ...]
+    effort: tuple[float, ...]
     drive_torque: float
     surface_torque: float
     bit_torque: float
@@ -105,6 +113,10 @@ class DistributedPlantCore:
         st = cfg.string
         self.joint_names = st.joint_names
         self._ji, self._jw = self.mesh.interpolation(st.joint_depths)
+        # element carrying each probe's torque: the one the depth lies in (below, on a node)
+        probe_depths = np.array([d for _, d in st.probes])
+        self._pe = np.clip(np.searchsorted(self.mesh.node_depth, probe_depths, side="right") - 1,
+                           0, self.mesh.cells - 1)
 
     @property
     def t(self) -> float:
@@ -134,14 +146,18 @@ class DistributedPlantCore:
 
     def sample(self) -> DistributedSample:
         s = self.stepper
+        bit = s.bit_torque if self.wob > 0.0 else 0.0
+        e = self._pe
+        pipe = self.mesh.stiffness[e] * (s.phi[e] - s.phi[e + 1])
         return DistributedSample(
             t=s.t,
             position=self._at_joints(s.phi),
             velocity=self._at_joints(s.omega),
             joint_names=self.joint_names,
+            effort=(self.torque, *(float(v) for v in pipe), bit),
             drive_torque=self.torque,
             surface_torque=s.surface_torque,
-            bit_torque=s.bit_torque if self.wob > 0.0 else 0.0,
+            bit_torque=bit,
             wob=self.wob,
             mode=s.bit_mode,
         )

@@ -48,6 +48,12 @@ def test_surface_torque_is_the_first_element(cfg):
     w = (1000.0 - d0) / (d1 - d0)
     assert s.velocity[1] == pytest.approx((1 - w) * core.stepper.omega[i]
                                           + w * core.stepper.omega[i + 1])
+    # effort: drive torque, the pipe's torque in the element holding each probe (the one
+    # below for bha_top, which sits on the node at the pipe/BHA boundary), rock torque
+    k = core.mesh.stiffness
+    j = int(np.flatnonzero(np.isclose(core.mesh.node_depth, 2240.92))[0])
+    assert s.effort == (15000.0, k[i] * (phi[i] - phi[i + 1]), k[j] * (phi[j] - phi[j + 1]),
+                        s.bit_torque)
 
 
 def test_bit_on_bottom_reports_the_rock_torque(cfg):

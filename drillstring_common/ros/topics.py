@@ -45,6 +45,8 @@ TABLE_TORQUE = TopicSpec("table_torque", "std_msgs/msg/Float64", DEFAULT)
 WOB = TopicSpec("wob", "std_msgs/msg/Float64", LATCHED)
 CONTROLLER_ENABLE = TopicSpec("controller/enable", "std_msgs/msg/Bool", LATCHED)
 CONTROLLER_STATE = TopicSpec("controller/state", "std_msgs/msg/Float64MultiArray", DEFAULT)
+#: drillstring-observer's bit-speed estimate (rad/s), one per joint_states sample.
+BIT_VELOCITY_ESTIMATE = TopicSpec("bit_velocity_estimate", "std_msgs/msg/Float64", DEFAULT)
 CLOCK_TOPIC = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", CLOCK)
 DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DEFAULT)
 #: Lockstep peers (the launcher) ack sample t_k: header stamp = t_k, frame_id = peer name.

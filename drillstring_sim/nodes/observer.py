@@ -1,0 +1,132 @@
+"""Observer node ``drillstring_observer``: the bit speed of a distributed string from surface signals.
+
+Subscribes ``joint_states`` (sensor_msgs/JointState) and ``wob`` (std_msgs/Float64, N, latched
+or from any publisher); publishes ``bit_velocity_estimate`` (std_msgs/Float64, rad/s) once per
+accepted joint_states message. The estimate is that of
+:class:`~drillstring_sim.observer.BitSpeedObserver` on the string of the well preset WELL
+(``config/wells/*.yaml``, the parameters it gives ``/drillstring/drillstring_plant``): the model
+is fed the top-drive speed (velocity of the joint ``--speed-joint``, default ``top_drive``) and
+the surface torque (effort of the joint ``--torque-joint``, default ``torque_sub``: a
+distributed plant's probe at depth 0), never the bit's joint. The observer's time is the
+joint_states header stamp, so a live run and a replayed bag give the same estimates. Until a
+``wob`` message arrives it uses the preset's ``wob``.
+
+Bad samples (missing joints, non-finite values, a stamp that goes back) are rejected, counted
+and logged once per incident; a stamp more than 1 s back restarts the observer (a looping
+replay). Exit status as every node (drillstring_common.cli): 0 stopped by SIGINT/SIGTERM,
+2 bad arguments or preset, 1 a failure while running.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from drillstring_common.cli import Stopper, run_node, startup
+from drillstring_common.ros import topics
+from drillstring_common.ros.node_main import node_ros_args, ros_node
+from drillstring_sim.distributed_config import load_well
+from drillstring_sim.nodes._observer_core import SPEED_JOINT, TORQUE_JOINT, ObserverCore
+from drillstring_sim.observer import BitSpeedObserver
+
+PROG = "drillstring-observer"
+NODE = "drillstring_observer"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("well", type=Path, help="well preset: the string model (config/wells/*.yaml)")
+    p.add_argument("--cell-time", type=float, metavar="S",
+                   help="grid of the observer's string: one element per S s of wave travel "
+                   "(default: the preset's physics step)")
+    p.add_argument("--speed-joint", default=SPEED_JOINT, metavar="NAME",
+                   help=f"joint whose velocity is the surface speed (default {SPEED_JOINT})")
+    p.add_argument("--torque-joint", default=TORQUE_JOINT, metavar="NAME",
+                   help=f"joint whose effort is the surface torque (default {TORQUE_JOINT})")
+    p.add_argument("--namespace", help=f"rig namespace (default {topics.DEFAULT_NAMESPACE}; "
+                   "or --ros-args -r __ns:=/NS)")
+    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    return p
+
+
+class ObserverNode:
+    """Wires an :class:`ObserverCore` to a transport node."""
+
+    def __init__(self, core: ObserverCore, node: Any, log: logging.Logger) -> None:
+        from drillstring_common.ros import msgs
+
+        self.msgs, self.core, self.log = msgs, core, log
+        self.transport = node.transport
+        self.pending_wob: list[float] = []
+        self.pending_js: list[Any] = []
+        # WOB first: a dispatch takes subscriptions in creation order
+        self.sub_wob = node.create_setpoint_subscription(
+            topics.WOB.name, topics.WOB.type_name, lambda m: self.pending_wob.append(m.data))
+        self.sub_js = node.create_subscription(topics.JOINT_STATES.name,
+                                               topics.JOINT_STATES.type_name,
+                                               topics.JOINT_STATES.qos, self.pending_js.append)
+        spec = topics.BIT_VELOCITY_ESTIMATE
+        self.pub = node.create_publisher(spec.name, spec.type_name, spec.qos)
+
+    def _process(self) -> None:
+        # set-points before the samples that arrived with them (no order between topics)
+        for wob in self.pending_wob:
+            self.core.on_wob(wob)
+        self.pending_wob.clear()
+        batch = self.pending_js[:]
+        self.pending_js.clear()
+        for js in batch:
+            est = self.core.on_joint_state(self.msgs.to_seconds(js.header.stamp), js.name,
+                                           js.velocity, js.effort)
+            if est is not None:
+                self.pub.publish(self.msgs.Float64(data=est.bit_speed))
+        for level, text in self.core.drain_logs():
+            self.log.log(level, text)
+
+    def spin(self, stopper: Stopper) -> None:
+        spin = self.transport.spin_once
+        while not stopper.stopped:
+            spin(0.5)
+            if self.pending_js or self.pending_wob:
+                spin(0.0)  # whatever arrived with it
+                self._process()
+
+
+def _core(args: argparse.Namespace) -> ObserverCore:
+    cfg = load_well(args.well)
+    obs = BitSpeedObserver(cfg.string, cell_time=args.cell_time, physics_step=cfg.physics_step,
+                           wob=cfg.wob)
+    return ObserverCore(obs, speed_joint=args.speed_joint, torque_joint=args.torque_joint)
+
+
+def _body(argv: Sequence[str], stopper: Stopper) -> int:
+    ra = node_ros_args(argv, NODE)
+    args = build_parser().parse_args(ra.rest)
+    core = startup(lambda: _core(args))  # a bad preset is bad input, before any DDS
+    namespace = args.namespace or topics.DEFAULT_NAMESPACE
+    with ros_node(args, ra, stopper, NODE, namespace) as node:
+        startup(lambda: node.declare_parameters([]))
+        log = node.get_logger()
+        on = ObserverNode(core, node, log)
+        log.info("%s: %s, %d cells, speed from %r, torque from %r; backend %s",
+                 node.fully_qualified_name, args.well.name, core.observer.mesh.cells,
+                 core.speed_joint, core.torque_joint, node.transport.backend)
+        print("ready", flush=True)
+        on.spin(stopper)
+        log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in core.counts.items()))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    return run_node(PROG, lambda stopper: _body(argv, stopper))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
