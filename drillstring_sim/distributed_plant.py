@@ -1,6 +1,6 @@
 """The distributed-string plant as a transport-free object: held inputs in, samples out.
 
-Mirrors :class:`drillstring_sim.plant_core.PlantCore` (``set_torque``, ``set_wob``,
+Mirrors :class:`drillstring_sim.plant.Plant` (``set_torque``, ``set_wob``,
 ``advance(t_end)``, ``sample()``, ``counters()``) so a plant node or the offline simulator can
 hold either model. The joints it publishes are the top drive, the configured probe depths
 and the bit (:attr:`DistributedString.joint_names`), and its sample carries the surface

@@ -76,7 +76,7 @@ def test_node_estimates_equal_the_offline_core(nodes, domain, h):
         js_w.write(_msg(t_ns, s.joint_names, s.velocity, s.effort))
         want.append(offline.on_joint_state(ns_to_s(t_ns), s.joint_names, s.velocity,
                                            s.effort).bit_speed)
-        h.wait_for(lambda k=k: take() and len(got) > k, 10, f"estimate {k}")
+        h.wait_for(lambda k=k: take() and len(got) > k, 10, f"estimate {k}", poll=0.001)
     assert got == want
     assert max(abs(v) for v in want) > 10.0  # the bit slips: the floats say something
 
