@@ -24,4 +24,8 @@ if [ -f benchmarks/bench_map.py ]; then
   echo "== stick-slip map: batched vs loop of single runs"
   python benchmarks/bench_map.py | tee "$out/map.txt"
 fi
+echo "== distributed string: 1 ms steps of the 3 km preset, largest grid within 1 ms, accuracy"
+python benchmarks/bench_distributed.py | tee "$out/distributed.txt"
+echo "== bit-speed observer: errors against the true bit speed on the Well B scenarios"
+python benchmarks/observer_errors.py | tee "$out/observer.txt"
 echo "figures in $out/"
