@@ -38,6 +38,10 @@ setup(
         # parameter files, for `--ros-args --params-file $(ros2 pkg prefix ...)/share/...`
         ("share/" + PACKAGE + "/config", ["config/paper.yaml"]),
         ("share/" + PACKAGE + "/config/scenarios", sorted(glob("config/scenarios/*.yaml"))),
+        # distributed-string well presets and their scenarios (drillstring-observer WELL)
+        ("share/" + PACKAGE + "/config/wells", sorted(glob("config/wells/*.yaml"))),
+        ("share/" + PACKAGE + "/config/wells/scenarios",
+         sorted(glob("config/wells/scenarios/*.yaml"))),
         # `ros2 launch drillstring_sim rig.launch.py`
         ("share/" + PACKAGE + "/launch", ["launch/rig.launch.py"]),
     ],
@@ -45,6 +49,7 @@ setup(
     zip_safe=False,
     entry_points={
         "console_scripts": [
+            "observer = drillstring_sim.nodes.observer:main",
             "plant = drillstring_sim.nodes.plant:main",
             "record = drillstring_sim.nodes.recorder:main",
             "replay = drillstring_sim.nodes.replay:main",

@@ -1,6 +1,6 @@
 """The observer node's core without DDS: joint_states in, the offline observer's estimates out.
 
-The plant is Well B on a coarse grid (one element per 4 ms of wave travel: 224 elements)
+The plant is Well B on a coarse grid (one element per 4 ms of wave travel: 220 elements)
 with a torque sub (a probe at 0 m), 15 s on bottom at 60 kN under MAIN.m's stiff speed
 loop at 100 rpm: the bit stick-slips. Two paths: the core fed the plant's joint_states
 (names, velocities, efforts) against :class:`BitSpeedObserver` fed the top-drive speed and

@@ -31,6 +31,7 @@ PACKAGES = ("drillstring_common", "drillstring_control", "drillstring_sim")
 
 #: (ROS package, executable, module) exactly as the wrappers' setup.py files declare them.
 EXECUTABLES = (
+    ("drillstring_sim", "observer", "drillstring_sim.nodes.observer"),
     ("drillstring_sim", "plant", "drillstring_sim.nodes.plant"),
     ("drillstring_sim", "record", "drillstring_sim.nodes.recorder"),
     ("drillstring_sim", "replay", "drillstring_sim.nodes.replay"),
@@ -348,6 +349,10 @@ def test_build_installs_parameter_files(build):
     assert sorted(p.name for p in (share / "scenarios").glob("*.yaml")) == sorted(
         p.name for p in (REPO / "config/scenarios").glob("*.yaml")
     )
+    for sub in ("wells", "wells/scenarios"):  # the distributed-string presets
+        assert sorted(p.name for p in (share / sub).glob("*.yaml")) == sorted(
+            p.name for p in (REPO / "config" / sub).glob("*.yaml")
+        )
 
 
 @pytest.mark.slow
