@@ -1,0 +1,123 @@
+"""Operator commands from live-view clients (the Foxglove bridge, the console), checked once.
+
+A browser or a Foxglove client may send anything: a WOB that is NaN, negative or a string,
+an enable that is not a boolean, a flood of messages. Everything an operator sends goes
+through :func:`operator_command` here before it is published, so nothing invalid reaches
+the plant; refusals carry a message naming the field, the value and the rule (shown to the
+operator), and :class:`RateLimit` bounds how much one client can send.
+
+The value rules are the rig's own: a WOB is a finite number >= 0 N (the rule the plant
+applies to ``wob``, :func:`drillstring_sim.physics._checks.non_negative`); the desired speed
+vd is a finite number (the PD law's own check, :func:`~drillstring_sim.physics._checks.finite`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+from drillstring_sim import topics
+from drillstring_sim.errors import ParameterError
+from drillstring_sim.physics._checks import finite, non_negative
+
+CommandKind = Literal["wob", "enable", "vd"]
+#: Topic (relative name) each publishable command goes to; vd has no topic (see the hook).
+COMMAND_TOPICS: dict[str, topics.TopicSpec] = {
+    "wob": topics.WOB,
+    "enable": topics.CONTROLLER_ENABLE,
+}
+
+
+@dataclass(frozen=True)
+class OperatorCommand:
+    """A checked command.
+
+    Attributes
+    ----------
+    kind : {"wob", "enable", "vd"}
+    value : float or bool
+        WOB in N, enable as bool, vd in rad/s.
+    """
+
+    kind: CommandKind
+    value: float | bool
+
+
+def operator_command(kind: str, value: object) -> OperatorCommand:
+    """Check one command from a client.
+
+    Parameters
+    ----------
+    kind : str
+        ``"wob"`` (N), ``"enable"`` (bool) or ``"vd"`` (rad/s).
+    value : object
+        As decoded from the client (JSON or CDR); bool is not accepted as a number, nor a
+        number as a bool.
+
+    Raises
+    ------
+    ParameterError
+        Naming the command, the value and the rule.
+    """
+    if kind == "wob":
+        return OperatorCommand("wob", non_negative("WOB [N]", value) + 0.0)  # -0.0 -> 0.0
+    if kind == "enable":
+        if not isinstance(value, bool):
+            raise ParameterError(f"controller/enable = {value!r}: must be true or false")
+        return OperatorCommand("enable", value)
+    if kind == "vd":
+        return OperatorCommand("vd", finite("vd [rad/s]", value))
+    raise ParameterError(f"command {kind!r}: must be one of wob, enable, vd")
+
+
+class RateLimit:
+    """Token bucket: at most ``burst`` commands at once, ``rate`` per second sustained.
+
+    Time is an argument (monotonic seconds), so the limit is tested without a clock.
+
+    Parameters
+    ----------
+    rate : float, 1/s
+    burst : int
+    """
+
+    def __init__(self, rate: float = 20.0, burst: int = 20) -> None:
+        if not (math.isfinite(rate) and rate > 0) or burst < 1:
+            raise ParameterError(f"rate limit {rate!r}/s, burst {burst!r}: need rate > 0, "
+                                 "burst >= 1")
+        self.rate, self.burst = float(rate), int(burst)
+        self._tokens = float(burst)
+        self._t: float | None = None
+        #: Messages refused by the limit so far.
+        self.refused = 0
+
+    def allow(self, now: float) -> bool:
+        """Whether a message arriving at ``now`` (s) may be handled; counts refusals."""
+        if self._t is not None:
+            self._tokens = min(self.burst, self._tokens + (now - self._t) * self.rate)
+        self._t = now
+        if self._tokens >= 1.0:
+            self._tokens -= 1.0
+            return True
+        self.refused += 1
+        return False
+
+
+def diagnostic_array(diag, t_ns: int):
+    """A ``diagnostic_msgs/DiagnosticArray`` holding one status built from ``diag``.
+
+    Parameters
+    ----------
+    diag : drillstring_sim.nodes._plant_node_core.Diagnostics
+    t_ns : int, ns
+        Header stamp.
+    """
+    from drillstring_sim.ros import msgs
+
+    status = msgs.DiagnosticStatus(
+        level=diag.level, name=diag.name, message=diag.message, hardware_id=diag.hardware_id,
+        values=[msgs.KeyValue(key=k, value=v) for k, v in diag.values],
+    )
+    return msgs.DiagnosticArray(header=msgs.Header(stamp=msgs.stamp_from_ns(t_ns), frame_id=""),
+                                status=[status])
