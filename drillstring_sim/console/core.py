@@ -96,8 +96,7 @@ class ConsoleCore:
         if len(position) < 2 or len(velocity) < 2 or len(effort) < 1:
             self.counts["out_of_order"] += 1  # malformed for a chain: not plottable
             return
-        if self._t_ns and t_ns <= self._t_ns[-1] and (
-                t_ns < self._t_ns[0] or not self._restart(t_ns)):
+        if self._t_ns and t_ns <= self._t_ns[-1] and not self._restart(t_ns):
             self.counts["out_of_order"] += 1
             return
         wob = math.nan if self.wob_setpoint is None else self.wob_setpoint
@@ -113,8 +112,10 @@ class ConsoleCore:
             self._rows.popleft()
 
     def _restart(self, t_ns: int) -> bool:
-        """A sample from before the newest: a restarted plant (t back near 0) starts anew."""
-        if t_ns > s_to_ns(1.0):
+        """A sample from before the newest: a restarted plant (time back to within 1 s of 0,
+        more than 1 s before the newest) starts anew; anything else is out of order."""
+        one_s = s_to_ns(1.0)
+        if t_ns > one_s or t_ns > self._t_ns[-1] - one_s:
             return False
         self._t_ns.clear()
         self._rows.clear()

@@ -27,8 +27,8 @@ from typing import Any
 from drillstring_sim import topics
 from drillstring_sim.ros import names
 
-#: Output topic of the layout's user script (Foxglove keeps script outputs under this prefix).
-PHASE_PLANE_TOPIC = "/studio_script/drillstring/phase_plane"
+#: Where Foxglove keeps user-script outputs; the phase plane is ``<prefix><namespace>/...``.
+SCRIPT_PREFIX = "/studio_script"
 PLANT_STATUS = "drillstring_plant: plant"
 
 _PHASE_PLANE_SCRIPT = """\
@@ -69,11 +69,17 @@ def _split(direction: str, items: Sequence[tuple[Any, float]]) -> Any:
             "splitPercentage": round(100.0 * w / total, 3)}
 
 
+def phase_plane_topic(namespace: str = topics.DEFAULT_NAMESPACE) -> str:
+    """The phase-plane script's output topic for a rig in ``namespace``."""
+    return f"{SCRIPT_PREFIX}{names.normalize_namespace(namespace).rstrip('/')}/phase_plane"
+
+
 def build_layout(namespace: str = topics.DEFAULT_NAMESPACE) -> dict[str, Any]:
     """The rig layout for a rig in ``namespace`` (a JSON-ready dict)."""
     import foxglove.layouts as fl
 
     ns = names.normalize_namespace(namespace)
+    phase_topic = phase_plane_topic(ns)
 
     def t(spec: topics.TopicSpec) -> str:
         return spec.resolve(ns)
@@ -120,10 +126,10 @@ def build_layout(namespace: str = topics.DEFAULT_NAMESPACE) -> dict[str, Any]:
             is_synced=True, time_window_mode="sliding", x_axis_range=window,
             show_points=False))),
         ("phase_plane", fl.PlotPanel(config=fl.PlotConfig(
-            paths=[fl.PlotSeries(value=f"{PHASE_PLANE_TOPIC}.bit_speed", label="bit speed",
+            paths=[fl.PlotSeries(value=f"{phase_topic}.bit_speed", label="bit speed",
                                  color="#d62728", enabled=True, show_line=True)],
             x_axis_val="custom",
-            x_axis_path=fl.PlotXAxisPath(value=f"{PHASE_PLANE_TOPIC}.twist", enabled=True),
+            x_axis_path=fl.PlotXAxisPath(value=f"{phase_topic}.twist", enabled=True),
             x_axis_label="twist φb − φt [rad]", y_axis_label="bit speed [rad/s]",
             show_legend=False))),
         ("rig", fl.DiagnosticsSummaryPanel(config=fl.DiagnosticsSummaryConfig(
@@ -148,7 +154,7 @@ def build_layout(namespace: str = topics.DEFAULT_NAMESPACE) -> dict[str, Any]:
     publish = _split("row", [(pub_wob, 1), (pub_enable, 1)])
     right = _split("column", [(phase, 3), (summary, 1.5), (detail, 2.5), (publish, 2)])
     script = _PHASE_PLANE_SCRIPT.replace("{joint_states}", t(topics.JOINT_STATES)).replace(
-        "{output}", PHASE_PLANE_TOPIC)
+        "{output}", phase_topic)
     return {
         "configById": built,
         "globalVariables": {},
