@@ -99,7 +99,11 @@ class ConsoleCore:
         if self._t_ns and t_ns <= self._t_ns[-1] and not self._restart(t_ns):
             self.counts["out_of_order"] += 1
             return
-        wob = math.nan if self.wob_setpoint is None else self.wob_setpoint
+        # the set-point in force; before anyone published one, the WOB the plant reports
+        wob = self.wob_setpoint
+        if wob is None:
+            wob = _float(self.plant.get("wob"))
+        wob = math.nan if wob is None else wob
         vd = math.nan if self.vd is None else self.vd
         row = (ns_to_s(t_ns), float(velocity[0]), float(velocity[-1]), vd, float(effort[0]),
                wob, float(position[-1]) - float(position[0]))

@@ -388,3 +388,8 @@ def test_console_status_shows_the_plant_mode_and_wob_from_diagnostics():
     core.on_controller_state([1.0, 6.0, 5.2, 0.8, 4000.0, 1.0])
     s = core.status()
     assert (s["mode"], s["plant_wob"], s["vd"], s["enabled"]) == ("slip", 20000.0, 6.0, True)
+    # no set-point published yet: the WOB plotted is the plant's own
+    core.on_joint_state(0, [0, 0], [1, 1], [0])
+    core.on_wob(25000.0)
+    core.on_joint_state(10_000_000, [0, 0], [1, 1], [0])
+    assert core.take_new()[0]["wob"] == [20000.0, 25000.0]

@@ -31,8 +31,10 @@ const plots = {
           ["table_speed", "bit_speed", "vd"]],
   torque: [makePlot($("plot-torque"), "Table torque (applied)", "kN·m",
                     [["table torque", "#8c564b"]]), ["table_torque"]],
-  wob: [makePlot($("plot-wob"), "WOB set-point", "kN", [["WOB", "#ff7f0e"]]), ["wob"]],
+  wob: [makePlot($("plot-wob"), "WOB (set-point; before one, the plant's)", "kN",
+                 [["WOB", "#ff7f0e"]]), ["wob"]],
 };
+window.consolePlots = plots;  // for the browser test: the uPlot instances
 const SCALE = { table_torque: 1e-3, wob: 1e-3 };
 
 function append(update, replace) {
