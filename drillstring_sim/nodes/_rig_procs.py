@@ -16,6 +16,9 @@ from typing import Any
 from drillstring_common.errors import NodeFailed
 
 RECORDER_MODULE = "drillstring_sim.nodes.recorder"
+#: Live views ``drillstring-rig --foxglove / --console`` starts beside the nodes.
+VIEW_MODULES = {"foxglove": "drillstring_sim.nodes.foxglove",
+                "console": "drillstring_sim.nodes.console"}
 #: Grace period for a node to exit after SIGTERM/SIGINT (s).
 STOP_TIMEOUT_S = 15.0
 #: Time given to the recorder to take the last messages before it is stopped (s).
@@ -99,6 +102,11 @@ class Procs:
         threading.Thread(target=rest, daemon=True).start()
         return True
 
+    def start_view(self, name: str, namespace: str, backend: str, port: int) -> subprocess.Popen:
+        """Start a live view (``name`` in :data:`VIEW_MODULES`) on loopback ``port``."""
+        return self.start(name, [sys.executable, "-m", VIEW_MODULES[name], "--namespace",
+                                 namespace, "--backend", backend, "--port", str(port)])
+
     def running(self, name: str) -> bool:
         return name in self.procs and self.procs[name].poll() is None
 
@@ -125,9 +133,10 @@ class Procs:
             return None
 
     def stop_all(self) -> bool:
-        """Stop plant, controller, then recorder; True if every node exited with status 0."""
+        """Stop plant, controller, recorder, then the live views; True if every node exited
+        with status 0."""
         ok = True
-        for name in ("plant", "controller", "recorder"):
+        for name in ("plant", "controller", "recorder", *VIEW_MODULES):
             if name not in self.procs:
                 continue
             if name == "recorder" and self.procs[name].poll() is None:

@@ -80,6 +80,15 @@ def build_parser() -> argparse.ArgumentParser:
                    "--cpu 1' in wall mode)")
     p.add_argument("--controller-args", default="", metavar="'ARGS'",
                    help="more options for drillstring-controller, one string")
+    p.add_argument("--foxglove", action="store_true",
+                   help="also start drillstring-foxglove (ws://127.0.0.1:PORT, for the "
+                   "Foxglove app; layout config/foxglove/rig.json)")
+    p.add_argument("--foxglove-port", type=int, default=8765, metavar="PORT",
+                   help="its port (default 8765; 0 picks a free one, printed)")
+    p.add_argument("--console", action="store_true",
+                   help="also start drillstring-console (http://127.0.0.1:PORT/)")
+    p.add_argument("--console-port", type=int, default=8080, metavar="PORT",
+                   help="its port (default 8080; 0 picks a free one, printed)")
     p.add_argument("-q", "--quiet", action="store_true", help="no metrics summary")
     return p
 
@@ -225,6 +234,10 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
         recording = False
         if args.output:
             recording = procs.start_recorder(args.output, args.namespace, args.startup_timeout)
+        for view in ("foxglove", "console"):
+            if getattr(args, view):  # live views: beside the nodes, not lockstep peers
+                procs.start_view(view, args.namespace, args.backend,
+                                 getattr(args, f"{view}_port"))
         controller_cmd, plant_cmd = _node_cmds(args, sc, params, recording)
         procs.start("controller", controller_cmd)
         procs.start("plant", plant_cmd)
