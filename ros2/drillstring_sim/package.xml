@@ -30,7 +30,8 @@
     PyPI-only dependencies, not declared here because rosdep has no keys for them:
     mcap (MCAP writer/reader), rosbags (Jazzy message definitions, type hashes, CDR) and
     cyclonedds==11.0.1 (the Python binding behind the rig's own DDS backend; the ROS package
-    named "cyclonedds" is the C library, not this binding). Install them with pip, e.g.
+    named "cyclonedds" is the C library, not this binding), foxglove-sdk and websockets (the
+    live views drillstring-foxglove and drillstring-console). Install them with pip, e.g.
       pip install -r <(python3 ros2/python_deps.py)
     into the workspace's venv (see ros2/README.md).
   -->

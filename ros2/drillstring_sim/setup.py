@@ -30,7 +30,9 @@ setup(
         include=[PACKAGE, PACKAGE + ".*"], exclude=["*.__pycache__", "*.__pycache__.*"]
     ),
     # the same package data as pyproject.toml's [tool.setuptools.package-data]
-    package_data={"": ["py.typed", "*.xml", "*.yaml"]},
+    package_data={"": ["py.typed", "*.xml", "*.yaml"],
+                  "drillstring_sim.console": ["static/*.html", "static/*.js", "static/*.css",
+                                              "static/vendor/uplot/*"]},
     data_files=[
         # ament index marker: what `ros2 run` / `ros2 pkg` look for under share/
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),

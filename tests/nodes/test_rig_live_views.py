@@ -17,10 +17,11 @@ def test_rig_starts_and_stops_the_live_views(h, tmp_path):
     done = subprocess.run(
         [sys.executable, "-m", "drillstring_sim.nodes.rig", "fig3_pd", "--duration", "3",
          "--foxglove", "--foxglove-port", "0", "--console", "--console-port", "0", "-q"],
-        env=h.node_env(DOMAIN), cwd=tmp_path, capture_output=True, text=True, timeout=100)
+        env=h.node_env(DOMAIN), cwd=tmp_path, capture_output=True, text=True, timeout=100,
+        check=False)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert re.search(r"^ready ws://127\.0\.0\.1:\d+$", done.stdout, re.M), done.stdout
-    assert re.search(r"^ready http://127\.0\.0\.1:\d+/$", done.stdout, re.M), done.stdout
+    assert re.search(r"^ready ws://127\.0\.0\.1:\d+$", done.stdout, re.MULTILINE), done.stdout
+    assert re.search(r"^ready http://127\.0\.0\.1:\d+/$", done.stdout, re.MULTILINE), done.stdout
     forwarded = re.search(r"drillstring_foxglove\] INFO: stopped: (\d+) samples forwarded",
                           done.stderr)
     assert forwarded and int(forwarded.group(1)) > 300, done.stderr[-3000:]
