@@ -30,3 +30,14 @@ def non_negative(name: str, value: object) -> float:
     if v < 0.0:
         raise ParameterError(f"{name} = {value!r}: must be >= 0")
     return v
+
+
+def integer(name: str, value: object, minimum: int, maximum: int | None = None) -> int:
+    """Return ``value`` if it is an integer in ``minimum..maximum`` (no upper bound if None),
+    else raise naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ParameterError(f"{name} = {value!r}: must be an integer")
+    if value < minimum or (maximum is not None and value > maximum):
+        rule = f"in {minimum}..{maximum}" if maximum is not None else f">= {minimum}"
+        raise ParameterError(f"{name} = {value!r}: must be {rule}")
+    return int(value)

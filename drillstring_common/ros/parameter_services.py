@@ -4,18 +4,19 @@ backend has no parameter machinery of its own (the DDS backend; rclpy nodes have
 :class:`ParameterServices` serves a :class:`~drillstring_common.ros.parameters.ParameterTable`
 under ``<node fqn>/list_parameters``, ``get_parameters``, ``set_parameters``,
 ``set_parameters_atomically``, ``describe_parameters`` and ``get_parameter_types``, with the
-QoS rclpy gives them, and publishes every accepted change on ``/parameter_events``. This
-module converts between the table's Python values and the ROS messages; the rules live in the
-table.
+QoS rclpy gives them, and publishes every accepted change on ``/parameter_events``.
+:class:`ParameterClient` is the other side: one node setting another's parameters through its
+``set_parameters`` service (as ``ros2 param set`` does), on either backend. This module
+converts between the table's Python values and the ROS messages; the rules live in the table.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from drillstring_common.errors import ConfigError
-from drillstring_common.ros import msgs, qos
+from drillstring_common.ros import msgs, names, qos
 from drillstring_common.ros import parameters as P
 from drillstring_common.ros.ros_args import RosArgs
 
@@ -176,3 +177,57 @@ class ParameterServices:
         self._flush_events()
         return msgs.SetParametersAtomically_Response(result=_set_result(result))
 
+
+
+class ParameterClient:
+    """Sets parameters of the node ``target`` (its fully qualified name) from ``node``.
+
+    Each :meth:`set` is one ``set_parameters`` request; the target's answer, one
+    :class:`~drillstring_common.ros.parameters.SetResult` per parameter (the target's own
+    checks: type, range, read-only, its ``on_set``), goes to ``on_result`` in the spinning
+    thread. The caller decides how long to wait (:meth:`forget` drops a late answer).
+
+    Parameters
+    ----------
+    node : Node
+        The calling node (any backend).
+    target : str
+        Fully qualified name of the node whose parameters are set, e.g.
+        ``/drillstring/drillstring_controller``.
+    """
+
+    SERVICE = "set_parameters"
+    TYPE = "rcl_interfaces/srv/SetParameters"
+
+    def __init__(self, node: Any, target: str) -> None:
+        self.target = names.validate_full_topic_name(target)
+        self.client = node.create_client(f"{self.target}/{self.SERVICE}", self.TYPE)
+
+    def ready(self) -> bool:
+        """Whether the target's ``set_parameters`` service is matched."""
+        return self.client.service_is_ready()
+
+    def set(self, values: Mapping[str, P.Value],
+            on_result: Callable[[list[P.SetResult]], None]) -> int:
+        """Ask the target to set ``values``; returns the request's id.
+
+        Raises
+        ------
+        ParameterError
+            A value no ROS parameter can hold (checked here, before anything is sent).
+        """
+        request = msgs.SetParameters_Request(parameters=[
+            msgs.Parameter(name=name, value=to_message(v)) for name, v in values.items()])
+
+        def answered(response: Any) -> None:
+            on_result([P.SetResult(bool(r.successful), str(r.reason))
+                       for r in response.results])
+
+        return self.client.call_async(request, answered)
+
+    def forget(self, request_id: int) -> None:
+        """Drop a request's answer if it comes later."""
+        self.client.forget(request_id)
+
+    def close(self) -> None:
+        self.client.close()

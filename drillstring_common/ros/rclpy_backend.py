@@ -30,6 +30,7 @@ from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.ros_args import RosArgs
 from drillstring_common.ros.transport import (
     Callback,
+    Client,
     Node,
     Publisher,
     RawSample,
@@ -290,6 +291,64 @@ class RclpyAdaptiveSubscription(RclpySubscription):
         super().close()
 
 
+class RclpyClient(Client):
+    """An rclpy service client; requests and replies cross rclpy as the codec's CDR."""
+
+    def __init__(self, node: RclpyNode, service: str, type_name: str) -> None:
+        from rosidl_runtime_py.utilities import get_service
+
+        self.type_name = type_name
+        self.request_type, self.response_type = f"{type_name}_Request", f"{type_name}_Response"
+        self._node = node
+        self._srv = get_service(type_name)
+        self._req_cls = msgs.message_class(self.request_type)
+        self._cli = node._rcl.create_client(self._srv, service,
+                                            qos_profile=rclpy_qos(rig_qos.PARAMETERS))
+        self.name = self._cli.service_name  # after --ros-args remapping
+        self._seq = 0
+        self._pending: dict[int, Any] = {}
+        self._closed = False
+
+    def service_is_ready(self) -> bool:
+        return bool(self._cli.service_is_ready())
+
+    def call_async(self, request: Any, on_response: Callback) -> int:
+        from rclpy.serialization import deserialize_message, serialize_message
+
+        if type(request) is not self._req_cls:
+            raise ParameterError(f"client of {self.name!r} sends {self.request_type}, got "
+                                 f"{type(request).__name__}")
+        if self._closed:
+            raise TransportError(f"client of {self.name!r} is closed")
+        self._seq += 1
+        seq = self._seq
+        future = self._cli.call_async(deserialize_message(msgs.encode(request),
+                                                          self._srv.Request))
+        self._pending[seq] = future
+
+        def done(f: Any) -> None:  # an executor task: runs in the spinning thread
+            if self._pending.pop(seq, None) is None or f.cancelled() or f.result() is None:
+                return
+            self._node._transport._callbacks_run += 1
+            on_response(msgs.decode(self.response_type, serialize_message(f.result())))
+
+        future.add_done_callback(done)
+        return seq
+
+    def forget(self, request_id: int) -> None:
+        future = self._pending.pop(request_id, None)
+        if future is not None:
+            self._cli.remove_pending_request(future)
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for seq in list(self._pending):
+            self.forget(seq)
+        self._node._rcl.destroy_client(self._cli)
+
+
 class RclpyNode(Node):
     """An ``rclpy.node.Node`` behind the rig's :class:`~drillstring_common.ros.transport.Node`."""
 
@@ -309,6 +368,7 @@ class RclpyNode(Node):
         transport._executor.add_node(self._rcl)
         self._publishers: list[RclpyPublisher] = []
         self._subscriptions: list[RclpySubscription] = []
+        self._clients: list[RclpyClient] = []
         self._logger: logging.Logger | None = None
         self._closed = False
 
@@ -357,6 +417,12 @@ class RclpyNode(Node):
         self._check_open()
         return self._keep(RclpyAdaptiveSubscription(self, topic, msg_type_name, callback,
                                                     raw=raw))
+
+    def create_client(self, service: str, srv_type_name: str) -> RclpyClient:
+        self._check_open()
+        client = RclpyClient(self, service, srv_type_name)
+        self._clients.append(client)
+        return client
 
     def declare_parameters(self, specs: list[ParameterSpec], *, on_set: OnSet | None = None,
                            on_change: OnChange | None = None) -> dict[str, Value]:
@@ -423,7 +489,7 @@ class RclpyNode(Node):
         if self._closed:
             return
         self._closed = True
-        for endpoint in [*self._publishers, *self._subscriptions]:
+        for endpoint in [*self._publishers, *self._subscriptions, *self._clients]:
             endpoint.close()
         self._transport._executor.remove_node(self._rcl)
         self._rcl.destroy_node()

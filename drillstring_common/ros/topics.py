@@ -18,6 +18,9 @@ DEFAULT_NAMESPACE = "/drillstring"
 #: namespace (what a scenario's params file is read for, by rcl's node matching).
 PLANT_NODE = "drillstring_plant"
 CONTROLLER_NODE = "drillstring_controller"
+#: The live views beside them (drillstring-foxglove, drillstring-console).
+FOXGLOVE_NODE = "drillstring_foxglove"
+CONSOLE_NODE = "drillstring_console"
 PLANT_FQN = f"{DEFAULT_NAMESPACE}/{PLANT_NODE}"
 CONTROLLER_FQN = f"{DEFAULT_NAMESPACE}/{CONTROLLER_NODE}"
 

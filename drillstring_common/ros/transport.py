@@ -233,6 +233,50 @@ class Service(ABC):
         """Stop serving; idempotent."""
 
 
+class Client(ABC):
+    """Calls one ROS service of another node (DDS backend: the ``rq``/``rr`` topic pair).
+
+    Replies are delivered while the transport spins, to the callback given with the request;
+    a request nobody answers stays pending until :meth:`forget` (the caller owns timeouts).
+
+    Attributes
+    ----------
+    name : str
+        Absolute service name, e.g. ``/drillstring/drillstring_controller/set_parameters``.
+    type_name : str
+        ROS service type, e.g. ``rcl_interfaces/srv/SetParameters``.
+    """
+
+    name: str
+    type_name: str
+
+    @abstractmethod
+    def service_is_ready(self) -> bool:
+        """Whether a server of the service is matched (a call would reach it)."""
+
+    @abstractmethod
+    def call_async(self, request: Any, on_response: Callback) -> int:
+        """Send ``request`` (the ``pkg/srv/Name_Request`` message class of
+        :mod:`~drillstring_common.ros.msgs`); ``on_response(response)`` runs in the spinning
+        thread when the reply comes. Returns the request's id (for :meth:`forget`).
+
+        Raises
+        ------
+        ParameterError
+            If ``request`` is not of the service's request type.
+        TransportError
+            If the client is closed or the middleware fails.
+        """
+
+    @abstractmethod
+    def forget(self, request_id: int) -> None:
+        """Give up on a request: a late reply to it is dropped. Idempotent."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Destroy the client; pending requests are forgotten. Idempotent."""
+
+
 class Node(ABC):
     """A ROS node: a name in a namespace owning publishers, subscriptions and parameters.
 
@@ -321,6 +365,19 @@ class Node(ABC):
         default). One TRANSIENT_LOCAL reader would refuse the second kind; one VOLATILE reader
         would miss the value latched before it joined. The subscription takes both, each
         sample once, in the order written.
+        """
+
+    @abstractmethod
+    def create_client(self, service: str, srv_type_name: str) -> Client:
+        """A client of ``srv_type_name`` (``pkg/srv/Name``) on ``service`` (resolved under this
+        node as :meth:`resolve_service_name` does), with the QoS of the parameter services.
+
+        Raises
+        ------
+        ParameterError
+            If the service name is invalid.
+        TransportError
+            If the node is closed or the middleware fails.
         """
 
     @abstractmethod

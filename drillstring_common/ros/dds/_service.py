@@ -15,6 +15,10 @@ seen through DDS discovery):
   a client's carry ``clientid=<id>;`` (a server waits up to 100 ms for the reply reader of
   that client before it answers, so the first reply is not lost); ``<id>`` is 16 octets,
   the participant's GUID prefix and a counter, written by ``csid_to_string``.
+
+:class:`DdsService` serves one; :class:`DdsClient` calls one (a node asking another to set a
+parameter), with the same framing: a request carries the client's id and a sequence number
+that only grows, and the client takes the replies that carry its id back.
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ from drillstring_common.ros.dds._pubsub import delete_entity
 from drillstring_common.ros.dds._qos import endpoint_qos
 from drillstring_common.ros.dds._raw import take_raw, write_raw
 from drillstring_common.ros.qos import QosProfile
-from drillstring_common.ros.transport import Service
+from drillstring_common.ros.transport import Client, Service
 
 _log = logging.getLogger(__name__)
 _HEADER = {0: struct.Struct(">Qq"), 1: struct.Struct("<Qq")}
@@ -46,6 +50,8 @@ _TAKE_BATCH = 64
 
 #: A handler: the request message in, the response message out.
 Handler = Callable[[Any], Any]
+#: What a client calls with a reply: the response message.
+OnResponse = Callable[[Any], None]
 
 
 def service_id(participant_gid: bytes, counter: int) -> str:
@@ -206,3 +212,121 @@ class DdsService(Service):
 
     def __repr__(self) -> str:
         return f"<DdsService {self.name} [{self.type_name}]>"
+
+
+class DdsClient(Client):
+    """Calls one service: a request writer and a reply reader (see the module docstring).
+
+    Parameters
+    ----------
+    node : DdsNode
+    name : str
+        Absolute service name.
+    type_name : str
+        ``pkg/srv/Name``.
+    qos : QosProfile
+    cid : str
+        This client's id (:func:`service_id`), announced as ``clientid=<id>;``.
+    """
+
+    def __init__(self, node: Any, name: str, type_name: str, qos: QosProfile, cid: str) -> None:
+        self.name, self.type_name = name, type_name
+        self.request_type, self.response_type = f"{type_name}_Request", f"{type_name}_Response"
+        self.response_count = 0
+        self.invalid_count = 0
+        self._node = node
+        self._req_cls = msgs.message_class(self.request_type)
+        transport = node._transport
+        user_data = f"clientid={cid};"
+        req_topic, rep_topic = names.dds_service_topics(name)
+        try:
+            self._writer = DataWriter(
+                transport._participant,
+                transport._topic(req_topic, self.request_type,
+                                 msgs.service_wire_class(self.request_type)),
+                endpoint_qos(qos, self.request_type, user_data))
+            self._reader = DataReader(
+                transport._participant,
+                transport._topic(rep_topic, self.response_type,
+                                 msgs.service_wire_class(self.response_type)),
+                endpoint_qos(qos, self.response_type, user_data))
+            self.conditions = [ReadCondition(self._reader, transport._any_state)]
+        except DDSException as exc:
+            raise TransportError(f"cannot create DDS client of {name!r}: {exc}") from exc
+        self._reader_ref = self._reader._ref
+        self.reader_gid, self.writer_gid = gid_of(self._reader), gid_of(self._writer)
+        # the request header's client id: the writer's GUID folded to 64 bits (rmw uses the
+        # writer's instance handle; any id unique among the service's clients will do)
+        self._guid = (int.from_bytes(self.writer_gid[:8], "little")
+                      ^ int.from_bytes(self.writer_gid[8:16], "little"))
+        self._seq = 0
+        self._pending: dict[int, OnResponse] = {}
+        self._closed = False
+
+    def service_is_ready(self) -> bool:
+        try:
+            return bool(self._writer.get_matched_subscriptions()) and bool(
+                self._reader.get_matched_publications())
+        except DDSException:
+            return False
+
+    def call_async(self, request: Any, on_response: OnResponse) -> int:
+        if type(request) is not self._req_cls:
+            raise ParameterError(f"client of {self.name!r} sends {self.request_type}, got "
+                                 f"{type(request).__name__}")
+        if self._closed:
+            raise TransportError(f"client of {self.name!r} is closed")
+        self._seq += 1
+        encoded = msgs.encode(request)
+        write_raw(self._writer._ref, encoded[:4] + _HEADER[1].pack(self._guid, self._seq)
+                  + encoded[4:])
+        self._pending[self._seq] = on_response
+        return self._seq
+
+    def forget(self, seq: int) -> None:
+        self._pending.pop(seq, None)
+
+    @property
+    def pending(self) -> int:
+        return len(self._pending)
+
+    def _drain(self) -> int:
+        handled = 0
+        for data, valid, _source_ns, _handle in take_raw(self._reader_ref,
+                                                         self._node._transport._any_state,
+                                                         _TAKE_BATCH):
+            if self._closed:
+                break
+            if not valid:
+                continue
+            try:
+                header, body = split_request(data, f"reply on {self.name!r}")
+            except ParameterError as exc:
+                self.invalid_count += 1
+                _log.warning("dropping malformed reply on %s: %s", self.name, exc)
+                continue
+            guid, seq = _HEADER[data[1]].unpack(header)
+            if guid != self._guid or seq not in self._pending:
+                continue  # another client's reply, or one given up on
+            try:
+                response = msgs.decode(self.response_type, body)
+            except ParameterError as exc:
+                self.invalid_count += 1
+                _log.warning("dropping malformed reply on %s: %s", self.name, exc)
+                continue
+            self._pending.pop(seq)(response)
+            self.response_count += 1
+            handled += 1
+        return handled
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._pending.clear()
+        self._node._forget(self)
+        delete_entity(self._reader)
+        delete_entity(self._writer)
+
+    def __repr__(self) -> str:
+        return f"<DdsClient {self.name} [{self.type_name}]>"

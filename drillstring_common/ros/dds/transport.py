@@ -47,7 +47,7 @@ from drillstring_common.ros.dds._pubsub import (
     delete_entity,
 )
 from drillstring_common.ros.dds._qos import participant_qos, profile_of
-from drillstring_common.ros.dds._service import DdsService, Handler, service_id
+from drillstring_common.ros.dds._service import DdsClient, DdsService, Handler, service_id
 from drillstring_common.ros.parameters import (
     USE_SIM_TIME,
     OnChange,
@@ -60,7 +60,7 @@ from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.ros_args import RosArgs
 from drillstring_common.ros.transport import Callback, Node, Transport, resolve_domain_id
 
-__all__ = ["DdsNode", "DdsPublisher", "DdsService", "DdsSubscription", "DdsTransport",
+__all__ = ["DdsClient", "DdsNode", "DdsPublisher", "DdsService", "DdsSubscription", "DdsTransport",
            "RawSample"]
 
 _log = logging.getLogger(__name__)
@@ -90,6 +90,7 @@ class DdsNode(Node):
         self._publishers: list[DdsPublisher] = []
         self._subscriptions: list[DdsSubscription] = []
         self._services: list[DdsService] = []
+        self._clients: list[DdsClient] = []
         self.parameters: ParameterTable | None = None
         self._logger: logging.Logger | None = None
         self._clock = NodeClock()
@@ -159,6 +160,17 @@ class DdsNode(Node):
         t._announce()
         return srv
 
+    def create_client(self, service: str, srv_type_name: str,
+                      qos: QosProfile = qos.PARAMETERS) -> DdsClient:
+        self._check_open()
+        t = self._transport
+        client = DdsClient(self, self.resolve_service_name(service), srv_type_name, qos,
+                           service_id(t.participant_gid, t._next_service_counter()))
+        self._clients.append(client)
+        t._attach(client)
+        t._announce()
+        return client
+
     def declare_parameters(self, specs: list[ParameterSpec], *, on_set: OnSet | None = None,
                            on_change: OnChange | None = None) -> dict[str, Value]:
         self._check_open()
@@ -211,6 +223,9 @@ class DdsNode(Node):
         elif isinstance(endpoint, DdsService):
             self._services.remove(endpoint)
             self._transport._detach(endpoint)
+        elif isinstance(endpoint, DdsClient):
+            self._clients.remove(endpoint)
+            self._transport._detach(endpoint)
         else:
             self._publishers.remove(endpoint)
         if not self._closed:
@@ -218,8 +233,9 @@ class DdsNode(Node):
 
     def _record(self) -> tuple[str, str, list[bytes], list[bytes]]:
         readers = [g for s in self._subscriptions for g in s.gids]
-        readers += [s.reader_gid for s in self._services]
-        writers = [p.gid for p in self._publishers] + [s.writer_gid for s in self._services]
+        readers += [s.reader_gid for s in (*self._services, *self._clients)]
+        writers = [p.gid for p in self._publishers]
+        writers += [s.writer_gid for s in (*self._services, *self._clients)]
         return self.namespace, self.name, readers, writers
 
     def close(self) -> None:
@@ -230,7 +246,8 @@ class DdsNode(Node):
             for h in list(self._logger.handlers):
                 if isinstance(h, rosout.RosoutHandler):
                     self._logger.removeHandler(h)
-        for endpoint in [*self._publishers, *self._subscriptions, *self._services]:
+        for endpoint in [*self._publishers, *self._subscriptions, *self._services,
+                         *self._clients]:
             endpoint.close()
         self._transport._forget(self)
 
@@ -308,7 +325,7 @@ class DdsTransport(Transport):
             ) from exc
         self.participant_gid = self._graph.gid
         self._nodes: list[DdsNode] = []
-        self._readers: tuple[Any, ...] = ()  # subscriptions and services, in creation order
+        self._readers: tuple[Any, ...] = ()  # subscriptions, services, clients, in order
         self._topics: dict[str, tuple[Topic, str]] = {}
         self._service_counter = 0
         self._pub_reader: BuiltinDataReader | None = None  # DCPSPublication, made when needed
