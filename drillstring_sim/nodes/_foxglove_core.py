@@ -3,9 +3,9 @@
 :class:`BridgeCore` decides everything :mod:`drillstring_sim.nodes.foxglove` does between the
 rig's topics and Foxglove clients, so it is tested without DDS, sockets or the SDK:
 
-- **channels**: one per rig topic (:data:`drillstring_sim.topics.ALL_TOPICS` under the
+- **channels**: one per rig topic (:data:`drillstring_common.ros.topics.ALL_TOPICS` under the
   namespace), schema encoding ``ros2msg`` with the rosbag2 schema text of the type
-  (:func:`drillstring_sim.ros.typesupport.msgdef`), message encoding ``cdr``; payloads go out
+  (:func:`drillstring_common.ros.typesupport.msgdef`), message encoding ``cdr``; payloads go out
   as the CDR bytes received, never re-encoded;
 - **time** (:class:`TimeSource`): the last ``/clock`` in sim and lockstep runs, wall time
   otherwise; every message's log time and the server's time messages come from it;
@@ -25,8 +25,9 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
-from drillstring_sim import topics
-from drillstring_sim.errors import ParameterError
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros import names, topics, typesupport
+from drillstring_common.ros.qos import QosProfile
 from drillstring_sim.nodes._operator import (
     COMMAND_TOPICS,
     OperatorCommand,
@@ -35,8 +36,6 @@ from drillstring_sim.nodes._operator import (
 )
 from drillstring_sim.nodes._plant_node_core import OK, WARN, Diagnostics
 from drillstring_sim.nodes.recorder import stamp_of
-from drillstring_sim.ros import names, typesupport
-from drillstring_sim.ros.qos import QosProfile
 
 #: Encodings clients may publish in (the Foxglove app picks the first it supports).
 CLIENT_ENCODINGS = ("cdr", "json")
@@ -257,7 +256,7 @@ class BridgeCore:
     @staticmethod
     def _decode(ch: _ClientChannel, data: bytes) -> object:
         if ch.encoding == "cdr":
-            from drillstring_sim.ros import msgs
+            from drillstring_common.ros import msgs
 
             return msgs.decode(ch.type_name, data).data
         try:
@@ -295,5 +294,5 @@ class BridgeCore:
         msg = (f"{self.clients} client(s); {c['rejected']} refused, {c['rate_limited']} over the "
                f"rate limit, {c['outbox_full_reports']} outbox-full report(s)" if trouble
                else f"{self.clients} client(s)")
-        return Diagnostics(level, "drillstring_foxglove: bridge", msg, "drillstring_sim",
+        return Diagnostics(level, f"{topics.FOXGLOVE_NODE}: bridge", msg, "drillstring_sim",
                            tuple(values))

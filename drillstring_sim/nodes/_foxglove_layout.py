@@ -24,8 +24,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from drillstring_sim import topics
-from drillstring_sim.ros import names
+from drillstring_common.ros import names, topics
 
 #: Where Foxglove keeps user-script outputs; the phase plane is ``<prefix><namespace>/...``.
 SCRIPT_PREFIX = "/studio_script"

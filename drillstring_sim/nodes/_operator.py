@@ -7,8 +7,10 @@ the plant; refusals carry a message naming the field, the value and the rule (sh
 operator), and :class:`RateLimit` bounds how much one client can send.
 
 The value rules are the rig's own: a WOB is a finite number >= 0 N (the rule the plant
-applies to ``wob``, :func:`drillstring_sim.physics._checks.non_negative`); the desired speed
-vd is a finite number (the PD law's own check, :func:`~drillstring_sim.physics._checks.finite`).
+applies to ``wob``, :func:`drillstring_common.checks.non_negative`); the desired speed vd is a
+finite number (:func:`~drillstring_common.checks.finite`), sent to the controller as its
+``vd`` parameter, which the controller checks again with its law's rules (the live views
+show its answer).
 """
 
 from __future__ import annotations
@@ -17,16 +19,20 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from drillstring_sim import topics
-from drillstring_sim.errors import ParameterError
-from drillstring_sim.physics._checks import finite, non_negative
+from drillstring_common.checks import finite, non_negative
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros import topics
+from drillstring_control.base import VD
 
 CommandKind = Literal["wob", "enable", "vd"]
-#: Topic (relative name) each publishable command goes to; vd has no topic (see the hook).
+#: Topic (relative name) each publishable command goes to; vd is the controller's parameter
+#: (:data:`VD_PARAMETER`), set through its ``set_parameters`` service.
 COMMAND_TOPICS: dict[str, topics.TopicSpec] = {
     "wob": topics.WOB,
     "enable": topics.CONTROLLER_ENABLE,
 }
+#: The controller node's parameter a vd command sets (rad/s).
+VD_PARAMETER = VD.name
 
 
 @dataclass(frozen=True)
@@ -102,22 +108,3 @@ class RateLimit:
             return True
         self.refused += 1
         return False
-
-
-def diagnostic_array(diag, t_ns: int):
-    """A ``diagnostic_msgs/DiagnosticArray`` holding one status built from ``diag``.
-
-    Parameters
-    ----------
-    diag : drillstring_sim.nodes._plant_node_core.Diagnostics
-    t_ns : int, ns
-        Header stamp.
-    """
-    from drillstring_sim.ros import msgs
-
-    status = msgs.DiagnosticStatus(
-        level=diag.level, name=diag.name, message=diag.message, hardware_id=diag.hardware_id,
-        values=[msgs.KeyValue(key=k, value=v) for k, v in diag.values],
-    )
-    return msgs.DiagnosticArray(header=msgs.Header(stamp=msgs.stamp_from_ns(t_ns), frame_id=""),
-                                status=[status])

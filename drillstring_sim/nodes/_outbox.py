@@ -24,7 +24,7 @@ from collections import deque
 from collections.abc import Hashable, Iterator
 from typing import Any
 
-from drillstring_sim.errors import ParameterError
+from drillstring_common.errors import ParameterError
 
 
 class Outbox:

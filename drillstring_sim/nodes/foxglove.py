@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import queue
 import sys
 import threading
@@ -34,22 +33,18 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from drillstring_sim import topics
-from drillstring_sim.errors import ParameterError
+from drillstring_common.checks import integer, positive
+from drillstring_common.cli import Stopper, run_node, startup
+from drillstring_common.errors import ParameterError, StartupError
+from drillstring_common.ros import topics
+from drillstring_common.ros.node_main import node_ros_args, ros_node
+from drillstring_common.ros.topics import FOXGLOVE_NODE
+from drillstring_sim.nodes._diagnostics import diagnostic_array
 from drillstring_sim.nodes._foxglove_core import CLIENT_ENCODINGS, CLOCK_MODES, BridgeCore
-from drillstring_sim.nodes._node_main import (
-    StartupError,
-    Stopper,
-    run_node,
-    setup_logging,
-    startup,
-)
-from drillstring_sim.nodes._operator import COMMAND_TOPICS, OperatorCommand, diagnostic_array
-from drillstring_sim.nodes._ros_args import parse_ros_args
-from drillstring_sim.nodes.recorder import _subscribe
+from drillstring_sim.nodes._operator import COMMAND_TOPICS, OperatorCommand
 
 PROG = "drillstring-foxglove"
-NODE = "drillstring_foxglove"
+NODE = FOXGLOVE_NODE
 DEFAULT_PORT = 8765
 #: Wall-clock runs: how often the server's time is sent, s.
 WALL_TIME_PERIOD_S = 0.1
@@ -141,7 +136,7 @@ class FoxgloveBridge:
         import foxglove
         from foxglove.websocket import Capability
 
-        from drillstring_sim.ros import msgs
+        from drillstring_common.ros import msgs
 
         self.foxglove, self.msgs = foxglove, msgs
         self.core, self.node, self.log = core, node, log
@@ -164,9 +159,10 @@ class FoxgloveBridge:
         # /clock first: a dispatch takes subscriptions in creation order, and the plant sends
         # /clock = t_k before sample k, so the sample gets log time t_k
         ordered = sorted(core.channels, key=lambda ch: ch.topic != topics.CLOCK_TOPIC.name)
-        self.subs = [_subscribe(node, ch.topic, ch.type_name, ch.qos, self._on_raw)
-                     for ch in ordered]
-        self.raw = hasattr(node, "create_raw_subscription")
+        # raw: the CDR as received goes to the clients, never decoded and re-encoded
+        self.subs = [node.create_raw_subscription(
+            ch.topic, ch.type_name, ch.qos, lambda s, t=ch.topic: self._on_raw(t, s.data))
+            for ch in ordered]
         self._outbox_log = _OutboxFullCounter(self._on_outbox_full)
         logging.getLogger(_SDK_OUTBOX_LOGGER).addHandler(self._outbox_log)
         self.server = foxglove.start_server(
@@ -186,7 +182,7 @@ class FoxgloveBridge:
 
     # --- rig -> clients ---------------------------------------------------------------------
 
-    def _on_raw(self, topic: str, data: bytes, source_ns: int) -> None:
+    def _on_raw(self, topic: str, data: bytes) -> None:
         with self.lock:
             was_sim = self.core.time.sim
             log_ns = self.core.on_sample(topic, data, time.time_ns())
@@ -222,8 +218,7 @@ class FoxgloveBridge:
 
     def publish_diagnostics(self) -> None:
         with self.lock:
-            diag = self.core.diagnostics({"port": str(self.server.port),
-                                          "raw_cdr": str(self.raw).lower()})
+            diag = self.core.diagnostics({"port": str(self.server.port)})
             t_ns = self.core.time.now_ns(time.time_ns())
         self.pub_diag.publish(diagnostic_array(diag, t_ns))
 
@@ -247,34 +242,27 @@ class FoxgloveBridge:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if not 0 <= args.port <= 65535:
-        raise StartupError(f"--port {args.port}: must be in 0..65535")
-    if args.backlog < 1:
-        raise StartupError(f"--backlog {args.backlog}: must be >= 1")
-    if not (math.isfinite(args.rate_limit) and args.rate_limit > 0):
-        raise StartupError(f"--rate-limit {args.rate_limit!r}: must be a finite number > 0")
-    if not (math.isfinite(args.diagnostics_period) and args.diagnostics_period > 0):
-        raise StartupError(f"--diagnostics-period {args.diagnostics_period!r}: must be > 0")
+    integer("--port", args.port, 0, 65535)
+    integer("--backlog", args.backlog, 1)
+    positive("--rate-limit", args.rate_limit)
+    positive("--diagnostics-period", args.diagnostics_period)
 
 
 def _body(argv: Sequence[str], stopper: Stopper) -> int:
-    ra = startup(lambda: parse_ros_args(argv))
+    ra = node_ros_args(argv, NODE)
     args = build_parser().parse_args(ra.rest)
-    _check(args)
-    namespace = args.namespace or ra.namespace or topics.DEFAULT_NAMESPACE
-    log = setup_logging(ra.node_name or NODE)
-    core = startup(lambda: BridgeCore(namespace, clock=args.clock, rate=args.rate_limit,
-                                      burst=max(1, int(args.rate_limit))))
+    startup(lambda: _check(args))
     import foxglove
 
-    # the SDK's Rust log lines go to Python logging; its outbox reports are counted from there
-    foxglove.set_log_level("INFO")
-    from drillstring_sim.ros.transport import create_transport
-
-    transport = startup(lambda: create_transport(args.backend))
-    stopper.on_stop(transport.interrupt)
-    try:
-        node = startup(lambda: transport.create_node(ra.node_name or NODE, core.namespace))
+    with ros_node(args, ra, stopper, NODE, args.namespace or topics.DEFAULT_NAMESPACE) as node:
+        startup(lambda: node.declare_parameters([]))  # use_sim_time, parameter services
+        log = node.get_logger()
+        # the namespace after --ros-args remaps: the rig's topics are resolved under it
+        core = startup(lambda: BridgeCore(node.namespace, clock=args.clock,
+                                          rate=args.rate_limit,
+                                          burst=max(1, int(args.rate_limit))))
+        # the SDK's Rust log lines go to Python logging; its outbox reports are counted there
+        foxglove.set_log_level("INFO")
         try:
             bridge = FoxgloveBridge(core, node, args, log)
         except RuntimeError as e:  # the SDK: address in use, bad host
@@ -282,7 +270,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
         try:
             url = f"ws://{args.host}:{bridge.server.port}"
             log.info("serving %d topics of %s on %s (%s backend)", len(core.channels),
-                     core.namespace, url, transport.backend)
+                     core.namespace, url, node.transport.backend)
             print(f"ready {url}", flush=True)
             bridge.run(stopper, args.diagnostics_period)
         finally:
@@ -290,8 +278,6 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
         c = core.counts
         log.info("stopped: %d samples forwarded, %d client commands, %d refused",
                  c["forwarded"], c["commands"], c["rejected"] + c["rate_limited"])
-    finally:
-        transport.close()
     return 0
 
 

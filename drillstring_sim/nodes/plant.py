@@ -38,6 +38,7 @@ from drillstring_common.ros.ros_args import parse_ros_args
 from drillstring_common.ros.topics import PLANT_NODE
 from drillstring_common.timebase import s_to_ns
 from drillstring_sim.joint_states import efforts, joint_state
+from drillstring_sim.nodes._diagnostics import diagnostic_array
 from drillstring_sim.nodes._plant_node_core import (
     LockstepGate,
     PlantNodeCore,
@@ -169,14 +170,8 @@ class PlantNode:
             self._next_diag = t_ns + self.diag_ns
 
     def publish_diagnostics(self) -> None:
-        m, d = self.msgs, self.core.diagnostics(self._extra())
-        status = m.DiagnosticStatus(
-            level=d.level, name=d.name, message=d.message, hardware_id=d.hardware_id,
-            values=[m.KeyValue(key=k, value=v) for k, v in d.values],
-        )
-        self.pub_diag.publish(m.DiagnosticArray(
-            header=m.Header(stamp=m.stamp_from_ns(self.core.t_ns), frame_id=""), status=[status]
-        ))
+        self.pub_diag.publish(diagnostic_array(self.core.diagnostics(self._extra()),
+                                               self.core.t_ns))
         self.flush_logs()
 
     def _extra(self) -> dict[str, str]:

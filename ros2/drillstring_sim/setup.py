@@ -31,8 +31,9 @@ setup(
     ),
     # the same package data as pyproject.toml's [tool.setuptools.package-data]
     package_data={"": ["py.typed", "*.xml", "*.yaml"],
-                  "drillstring_sim.console": ["static/*.html", "static/*.js", "static/*.css",
-                                              "static/vendor/uplot/*"]},
+                  "drillstring_sim.nodes": ["console_static/*.html", "console_static/*.js",
+                                            "console_static/*.css",
+                                            "console_static/vendor/uplot/*"]},
     data_files=[
         # ament index marker: what `ros2 run` / `ros2 pkg` look for under share/
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),

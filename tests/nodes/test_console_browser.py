@@ -4,9 +4,11 @@ Headless Chromium (Debian's ``chromium``; ``.ci/run`` installs it) driven by Pla
 Python package with ``executable_path`` (no browser download): the page loads from the
 console (its uPlot copy included), its plots grow, bad WOB input is refused on the page and
 never reaches the plant, 20 kN set through the page reaches the plant (read back here from
-the plant's own /diagnostics over DDS), and the controller switch works. A second test
-serves 20 WebSocket clients at once while one stalls, and finds the stalled one's drops on
-the console's /diagnostics. ``DRILLSTRING_UPDATE_FIGURES=1`` also writes the screenshot to
+the plant's own /diagnostics over DDS), the controller switch works, and a vd chosen on the
+page is set through the controller's parameter service (its reference on controller/state
+follows). A second test, without a browser, sets vd over the console's WebSocket and serves
+20 WebSocket clients at once while one stalls, and finds the stalled one's drops on the
+console's /diagnostics. ``DRILLSTRING_UPDATE_FIGURES=1`` also writes the screenshot to
 ``docs/figures/console.png`` (the README's).
 """
 
@@ -30,8 +32,8 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update",
                  "--disable-sync"]
-# this module's own ROS domain ids (the brief's range for this work: 140-169)
-DOMAIN = random.SystemRandom().randint(155, 169)
+# this module's own ROS domain ids (the range given for this work: 170-189)
+DOMAIN = random.SystemRandom().randint(175, 179)
 
 
 def ready_url(proc, h) -> str:
@@ -42,18 +44,22 @@ def ready_url(proc, h) -> str:
 
 
 class Diagnostics:
-    """The test's own DDS subscription to /diagnostics: the latest values per status name."""
+    """The test's own DDS subscriptions: the latest /diagnostics values per status name, and
+    the controller's reference (vd) from controller/state."""
 
     def __init__(self, domain: int) -> None:
-        from drillstring_sim import topics
-        from drillstring_sim.ros.transport import create_transport
+        from drillstring_common.ros import topics
+        from drillstring_common.ros.transport import create_transport
 
         self.transport = create_transport("dds", domain_id=domain)
         node = self.transport.create_node("console_test_probe", "/drillstring")
         self.latest: dict[str, dict[str, str]] = {}
+        self.reference: float | None = None
         self.lock = threading.Lock()
         node.create_subscription(topics.DIAGNOSTICS.name, topics.DIAGNOSTICS.type_name,
                                  topics.DIAGNOSTICS.qos, self._on)
+        node.create_subscription(topics.CONTROLLER_STATE.name, topics.CONTROLLER_STATE.type_name,
+                                 topics.CONTROLLER_STATE.qos, self._on_state)
         self.stop = False
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
@@ -62,6 +68,10 @@ class Diagnostics:
         with self.lock:
             for st in msg.status:
                 self.latest[st.name] = {kv.key: kv.value for kv in st.values}
+
+    def _on_state(self, msg) -> None:
+        with self.lock:
+            self.reference = msg.data[1]  # stamp, reference, feedback, error, command, enabled
 
     def _spin(self) -> None:
         while not self.stop:
@@ -85,7 +95,7 @@ def console_rig(nodes, h):
     ctrl = nodes(DOMAIN, "controller", "drillstring_control.nodes.controller", *common,
                  "--ros-args", "-p", "use_sim_time:=true")
     console = nodes(DOMAIN, "console", "drillstring_sim.nodes.console", "--port", "0",
-                    "--outbox", "8", "--diagnostics-period", "0.5")
+                    "--outbox", "8", "--diagnostics-period", "0.5", "--ssi-window", "4")
     url = ready_url(console, h)
     diag = Diagnostics(DOMAIN)
     yield url, diag, console
@@ -119,7 +129,7 @@ def test_console_in_chromium_plots_and_sets_wob_on_the_plant(console_rig, h, tmp
 
         page.wait_for_function("consolePlots.speed[0].data[0].length > 200", timeout=60_000)
         n1 = plotted()
-        time.sleep(1.5)
+        page.wait_for_function(f"consolePlots.speed[0].data[0].length > {n1}", timeout=10_000)
         assert plotted() > n1, "the plots do not update"
         assert page.locator("#plot-speed canvas").count() == 1
 
@@ -134,8 +144,17 @@ def test_console_in_chromium_plots_and_sets_wob_on_the_plant(console_rig, h, tmp
         page.evaluate("socket.send(JSON.stringify({op: 'set_wob', value: -20000}))")
         page.wait_for_function("consoleStats.replies.some(r => !r.ok && "
                                "r.message.includes('>= 0'))")
-        page.evaluate("socket.send(JSON.stringify({op: 'set_vd', value: 5}))")
-        page.wait_for_function("consoleStats.replies.some(r => r.message.includes('start-up'))")
+        # vd through the page's choice: the controller's parameter service sets it, and its
+        # reference on controller/state follows
+        assert diag.reference == 6.0 or h.wait_for(lambda: diag.reference == 6.0, 20,
+                                                   "the controller's reference at 6 rad/s")
+        page.select_option("#vd-choice", "5")
+        page.click("#vd-set")
+        page.wait_for_function("consoleStats.replies.some(r => r.ok && "
+                               "r.message.includes('vd = 5 rad/s set on'))", timeout=15_000)
+        h.wait_for(lambda: diag.reference == 5.0, 10, "the controller's reference at 5 rad/s")
+        page.wait_for_function("consoleStats.status && consoleStats.status.vd === 5",
+                               timeout=15_000)
 
         # 20 kN through the slider's field and the button
         page.fill("#wob-field", "20")
@@ -151,7 +170,8 @@ def test_console_in_chromium_plots_and_sets_wob_on_the_plant(console_rig, h, tmp
         page.wait_for_function("consoleStats.status.enabled === true", timeout=30_000)
         page.wait_for_function("consoleStats.status.ssi !== null || consoleStats.status.ssi_inf",
                                timeout=60_000)
-        time.sleep(4.0)  # some closed-loop response in the plots
+        if os.environ.get("DRILLSTRING_UPDATE_FIGURES"):
+            time.sleep(4.0)  # some closed-loop response in the README's picture
         shot = tmp_path / "console.png"
         page.screenshot(path=str(shot), full_page=True)
         assert shot.stat().st_size > 20_000
@@ -160,8 +180,9 @@ def test_console_in_chromium_plots_and_sets_wob_on_the_plant(console_rig, h, tmp
     if os.environ.get("DRILLSTRING_UPDATE_FIGURES"):
         shutil.copy(shot, ROOT / "docs" / "figures" / "console.png")
     c = diag.get("drillstring_console: console")
-    # wob, vd (checked, then answered by the hook) and enable; the -20 kN the page sent raw
+    # wob, vd and enable; the -20 kN the page sent raw
     assert int(c["commands"]) >= 3 and int(c["rejected_commands"]) >= 1
+    assert (c["vd_requested"], c["vd_applied"]) == ("1", "1")
 
 
 def test_twenty_browsers_are_served_while_one_stalls(console_rig, h):
@@ -183,7 +204,24 @@ def test_twenty_browsers_are_served_while_one_stalls(console_rig, h):
                     t_last = m["t"][-1]
             return kinds
 
+    async def set_vd(vd):  # as the page's "Apply vd" does, without a browser
+        async with websockets.connect(ws_url, max_size=None) as ws:
+            await ws.send(json.dumps({"op": "set_vd", "value": vd}))
+            replies = []
+            while not any("set on" in r["message"] or not r["ok"] for r in replies):
+                m = json.loads(await asyncio.wait_for(ws.recv(), 15))
+                if m["type"] == "reply":
+                    replies.append(m)
+            return replies
+
     async def run():
+        replies = await set_vd(4.5)
+        assert [r["ok"] for r in replies] == [True, True], replies
+        assert replies[0]["message"].startswith("vd = 4.5 rad/s: asking /drillstring/")
+        assert replies[1]["message"] == ("vd = 4.5 rad/s set on "
+                                         "/drillstring/drillstring_controller")
+        await asyncio.to_thread(h.wait_for, lambda: diag.reference == 4.5, 10,
+                                "the controller's reference at 4.5 rad/s")
         s = socket.create_connection((host, int(port)))
         s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
         stalled = await websockets.connect(ws_url, sock=s, max_size=None)  # never reads

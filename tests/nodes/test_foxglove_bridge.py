@@ -4,7 +4,7 @@ client written here with the ``websockets`` package (no Foxglove library on the 
 The client speaks the protocol by hand (serverInfo, advertise, subscribe, binary message
 data and time, client advertise and client message data), decodes the CDR with
 ``mcap_ros2``'s decoder built from the schema text the server advertised (independent of
-the project's codec) and with ``drillstring_sim.ros.msgs``, publishes a WOB step and
+the project's codec) and with ``drillstring_common.ros.msgs``, publishes a WOB step and
 sees the plant apply it on its /diagnostics; a NaN WOB is refused with a status message and
 never reaches the plant; 20 clients at once are served while one more stalls.
 """
@@ -23,11 +23,11 @@ pytestmark = [pytest.mark.dds, pytest.mark.timeout(150)]
 websockets = pytest.importorskip("websockets")
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
-from drillstring_sim.ros import msgs, typesupport
+from drillstring_common.ros import msgs, typesupport
 
 SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30 serves
-# this module's own ROS domain ids (the brief's range for this work: 140-169)
-DOMAIN = random.SystemRandom().randint(140, 154)
+# this module's own ROS domain ids (the range given for this work: 170-189)
+DOMAIN = random.SystemRandom().randint(170, 174)
 
 
 def ready_url(proc, h, what="ready ws://") -> str:
@@ -67,7 +67,10 @@ class FoxgloveClient:
         self = cls(ws)
         self.info = json.loads(await ws.recv())
         while not self.channels:
-            m = json.loads(await ws.recv())
+            m = await ws.recv()
+            if isinstance(m, bytes):  # a time message may come before the advertisement
+                continue
+            m = json.loads(m)
             if m["op"] == "advertise":
                 self.channels.update({c["topic"]: c for c in m["channels"]})
         return self
@@ -152,7 +155,8 @@ def test_foxglove_protocol_cdr_time_and_a_wob_step_reach_the_plant(rig):
             assert list(theirs.velocity) == list(ours.velocity)
             # sim time: the log time is the /clock in force when the sample came
             assert abs(log_ns - stamp) <= 50_000_000, (log_ns, stamp)
-        assert c.times and max(c.times) > 0 and max(c.times) < 10**12  # sim ns, not wall
+        # sim ns, not wall, once /clock flows (auto: wall times before the plant's first /clock)
+        assert c.times and 0 < c.times[-1] < 10**12, c.times[-5:]
 
         decode_diag = decoder(c.channels["/diagnostics"])
 
@@ -223,7 +227,7 @@ def test_twenty_clients_are_served_while_one_stalls(rig, h):
         newest = max(s[-1] for s in results)
         oldest = min(s[0] for s in results)
         assert (newest - oldest) / 1e9 >= 0.5 * min(wall, 1.0)
-        await stall.ws.close()
+        stall.ws.transport.abort()  # it never reads: no closing handshake to wait for
 
     asyncio.run(run())
     # the bridge served and reported its clients on /diagnostics (it forwards its own status)

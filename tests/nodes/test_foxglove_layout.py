@@ -7,7 +7,7 @@ from pathlib import Path
 import foxglove.layouts as fl
 import pytest
 
-from drillstring_sim import topics
+from drillstring_common.ros import topics
 from drillstring_sim.nodes._foxglove_layout import build_layout, layout_json, phase_plane_topic
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -3,6 +3,7 @@ commands, the Foxglove bridge core and the console core (severity index included
 
 import json
 import math
+import re
 import struct
 
 import numpy as np
@@ -10,14 +11,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from drillstring_sim import metrics, topics
-from drillstring_sim.console.core import COLUMNS, ConsoleCore, vd_hook_unavailable
-from drillstring_sim.errors import ParameterError
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros import msgs, topics, typesupport
+from drillstring_sim import metrics
+from drillstring_sim.nodes._console_core import COLUMNS, ConsoleCore, VdRequests
 from drillstring_sim.nodes._foxglove_core import BridgeCore, TimeSource, bridge_channels
 from drillstring_sim.nodes._operator import RateLimit, operator_command
 from drillstring_sim.nodes._outbox import Outbox, Outboxes
 from drillstring_sim.result import SimResult
-from drillstring_sim.ros import msgs, typesupport
 
 NS = 1_000_000_000
 
@@ -180,7 +181,7 @@ def test_bridge_accepts_relative_topic_and_short_schema_name():
     (cdr_float64(-5.0), ">= 0"),
     (cdr_float64(math.inf), "finite"),
     (b"\x00\x01\x00\x00\x01", "malformed CDR"),           # a Bool's bytes, not a Float64
-    (b"\x00\x03\x00\x00" + bytes(8), "only classic CDR"),  # XCDR2
+    (b"\x00\x03\x00\x00" + bytes(8), "classic CDR"),  # XCDR2
     (b"", "CDR header"),
 ])
 def test_bridge_refuses_invalid_wob_in_cdr(payload, why):
@@ -188,7 +189,7 @@ def test_bridge_refuses_invalid_wob_in_cdr(payload, why):
     advertised(core)
     with pytest.raises(ParameterError, match=why):
         core.on_client_message(1, 7, payload, now=0.0)
-    assert core.counts["commands"] == 0 and why.split()[0] in core.last_rejection + why
+    assert core.counts["commands"] == 0 and re.search(why, core.last_rejection)
 
 
 @pytest.mark.parametrize("text, why", [
@@ -366,16 +367,33 @@ def test_console_command_never_fails_other_than_by_refusing(text):
     assert cmd.kind in ("wob", "enable", "vd")
 
 
-def test_console_vd_goes_to_the_hook():
+def test_console_vd_is_checked_then_a_request_to_the_controller():
     core = ConsoleCore()
-    cmd = core.command('{"op": "set_vd", "value": 5.5}')
-    assert (cmd.kind, cmd.value) == ("vd", 5.5)
-    with pytest.raises(ParameterError, match="only at start-up"):
-        core.vd_hook(cmd.value)
-    assert core.vd_hook is vd_hook_unavailable
-    seen = []
-    hooked = ConsoleCore(vd_hook=lambda vd: seen.append(vd) or f"vd set to {vd}")
-    assert hooked.vd_hook(5.5) == "vd set to 5.5" and seen == [5.5]
+    cmd = core.command('{"op": "set_vd", "value": 5}')
+    assert (cmd.kind, cmd.value, type(cmd.value)) == ("vd", 5.0, float)  # a DOUBLE parameter
+    for bad in ('{"op": "set_vd", "value": NaN}', '{"op": "set_vd", "value": "5"}',
+                '{"op": "set_vd", "value": true}'):
+        with pytest.raises(ParameterError, match="vd"):
+            core.command(bad)
+
+
+def test_vd_requests_report_the_controllers_answer_or_its_silence():
+    ctrl = "/drillstring/drillstring_controller"
+    req = VdRequests(ctrl, timeout_s=5.0, max_pending=2)
+    a = req.add(client=1, vd=4.5, now=100.0)
+    b = req.add(client=2, vd=-3.0, now=101.0)
+    with pytest.raises(ParameterError, match="2 vd requests are waiting"):
+        req.add(client=3, vd=7.0, now=101.5)  # a flood does not pile up
+    assert req.answered(a, True, "") == (1, True, f"vd = 4.5 rad/s set on {ctrl}")
+    assert req.answered(a, True, "") is None  # answered once
+    assert req.expired(105.9) == []  # b's deadline is 106.0
+    assert req.expired(106.0) == [(b, 2, f"vd = -3 rad/s: no answer from {ctrl} within 5 s")]
+    assert req.answered(b, False, "late") is None  # given up on: a late answer is dropped
+    c = req.add(client=3, vd=-1.0, now=110.0)
+    assert req.answered(c, False, "vd must be >= 0") == (
+        3, False, f"vd = -1 rad/s refused by {ctrl}: vd must be >= 0")
+    assert req.counts == {"requested": 3, "applied": 1, "refused": 1, "unanswered": 1}
+    assert len(req) == 0
 
 
 def test_console_status_shows_the_plant_mode_and_wob_from_diagnostics():

@@ -9,8 +9,8 @@ import sys
 import pytest
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(120)]
-# this module's own ROS domain id (the brief's range for this work: 140-169)
-DOMAIN = random.SystemRandom().randint(140, 169)
+# this module's own ROS domain id (the range given for this work: 170-189)
+DOMAIN = random.SystemRandom().randint(180, 184)
 
 
 def test_rig_starts_and_stops_the_live_views(h, tmp_path):
@@ -22,7 +22,7 @@ def test_rig_starts_and_stops_the_live_views(h, tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     assert re.search(r"^ready ws://127\.0\.0\.1:\d+$", done.stdout, re.MULTILINE), done.stdout
     assert re.search(r"^ready http://127\.0\.0\.1:\d+/$", done.stdout, re.MULTILINE), done.stdout
-    forwarded = re.search(r"drillstring_foxglove\] INFO: stopped: (\d+) samples forwarded",
+    forwarded = re.search(r"\[drillstring\.drillstring_foxglove\]: stopped: (\d+) samples",
                           done.stderr)
     assert forwarded and int(forwarded.group(1)) > 300, done.stderr[-3000:]
     assert "301 of 301 samples" in done.stderr  # lockstep undisturbed by the views

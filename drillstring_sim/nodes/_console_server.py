@@ -22,6 +22,7 @@ import http
 import json
 import logging
 import mimetypes
+import socket
 import threading
 import time
 from importlib import resources
@@ -30,12 +31,17 @@ from typing import Any, Protocol
 
 from websockets.exceptions import ConnectionClosed
 
-from drillstring_sim.console.core import MAX_MESSAGE_BYTES
+from drillstring_sim.nodes._console_core import MAX_MESSAGE_BYTES
 from drillstring_sim.nodes._operator import RateLimit
 from drillstring_sim.nodes._outbox import Outboxes
 
 _log = logging.getLogger(__name__)
-STATIC = resources.files("drillstring_sim.console") / "static"
+STATIC = resources.files("drillstring_sim.nodes") / "console_static"
+#: Kernel send buffer of each browser's socket, bytes. Loopback TCP grows it to megabytes
+#: (minutes of updates) for a browser that stopped reading; kept small, the stalled browser's
+#: own outbox drops its oldest updates within seconds, and what it gets when it reads again
+#: is recent. About 2 s of a 100 Hz rig's updates: no limit for a browser that keeps up.
+SEND_BUFFER_BYTES = 32 * 1024
 #: Files the server hands out: path below /static/ -> file below the static folder.
 STATIC_FILES = ("console.js", "console.css", "vendor/uplot/uPlot.iife.min.js",
                 "vendor/uplot/uPlot.min.css", "vendor/uplot/LICENSE")
@@ -191,6 +197,9 @@ class ConsoleServer:
                                       ("rate_limited_messages", str(self.rate_limited))]
 
     async def _connection(self, ws: Any) -> None:
+        sock = ws.transport.get_extra_info("socket")
+        if sock is not None:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
         cid = next(self._ids)
         box = self.outboxes.add(cid)
         wake = self._wakeups[cid] = asyncio.Event()
@@ -214,6 +223,16 @@ class ConsoleServer:
             sender.cancel()
             self.outboxes.remove(cid)
             self._wakeups.pop(cid, None)
+
+    def notify(self, cid: int, ok: bool, text: str) -> None:
+        """A later answer to browser ``cid`` (e.g. the controller's to a vd request), from any
+        thread; dropped if that browser has left."""
+        loop = self._loop
+        if loop is not None and not loop.is_closed():
+            try:
+                loop.call_soon_threadsafe(self._reply, cid, ok, text)
+            except RuntimeError:  # the loop closed meanwhile: the server is stopping
+                pass
 
     def _reply(self, cid: int, ok: bool, text: str) -> None:
         if cid in self.outboxes:

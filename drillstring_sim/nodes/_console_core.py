@@ -6,14 +6,15 @@ reference and switch from ``controller/state``, and the plant's stick/slip mode 
 ``/diagnostics``; it turns them into the JSON-ready updates the page plots, computes the
 stick-slip severity index with :func:`drillstring_sim.metrics.severity_index` (the
 project's one definition: ``SSI = (ω_max − ω_min) / (2 ω_mean)`` of the bit speed over a
-trailing 20 s window), and checks every command a page sends
+trailing window, 20 s by default), and checks every command a page sends
 (:func:`~drillstring_sim.nodes._operator.operator_command`). Time is the samples' own
 stamps (node time); no I/O, no clock, no locks (the node serialises calls).
 
-vd: the controller node takes vd as a start-up parameter and has no run-time way to change
-it yet. A vd request is checked, then handed to :attr:`ConsoleCore.vd_hook`; the default
-hook, :func:`vd_hook_unavailable`, refuses with a message saying so. Connecting the
-controller's ROS parameter service means passing a hook that sets the parameter.
+vd is the controller node's ``vd`` parameter: a checked vd request goes to the controller's
+``set_parameters`` service (as ``ros2 param set`` would), and :class:`VdRequests` keeps the
+requests in flight, turns the controller's answer (applied, or refused with its reason) or
+the lack of one within a time-out into what the operator is told. The controller's
+reference on ``controller/state`` then shows the vd in force.
 """
 
 from __future__ import annotations
@@ -21,16 +22,19 @@ from __future__ import annotations
 import json
 import math
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from drillstring_common.checks import positive
+from drillstring_common.errors import ParameterError
+from drillstring_common.ros.topics import PLANT_NODE
+from drillstring_common.timebase import ns_to_s, ns_to_s_array, s_to_ns
+from drillstring_control.nodes.controller import STATE_FIELDS
 from drillstring_sim import metrics
-from drillstring_sim.errors import ParameterError
 from drillstring_sim.nodes._operator import OperatorCommand, operator_command
 from drillstring_sim.result import SimResult
-from drillstring_sim.timebase import ns_to_s, ns_to_s_array, s_to_ns
 
 #: Series the page plots, in column order of every update.
 COLUMNS = ("t", "table_speed", "bit_speed", "vd", "table_torque", "wob", "twist")
@@ -38,19 +42,80 @@ COLUMNS = ("t", "table_speed", "bit_speed", "vd", "table_torque", "wob", "twist"
 OPS = {"set_wob": "wob", "enable": "enable", "set_vd": "vd"}
 #: Longest message a page may send, bytes (a command is a few dozen).
 MAX_MESSAGE_BYTES = 1024
-PLANT_STATUS = "drillstring_plant: plant"
-
-#: A vd hook: sets the controller's desired speed (rad/s) and returns what to tell the
-#: operator, or raises ParameterError when it cannot.
-VdHook = Callable[[float], str]
+_REFERENCE, _ENABLED = STATE_FIELDS.index("reference"), STATE_FIELDS.index("enabled")
+#: The plant's status on /diagnostics (PlantNodeCore names it "<node>: plant").
+PLANT_STATUS = f"{PLANT_NODE}: plant"
 
 
-def vd_hook_unavailable(vd: float) -> str:
-    """The default vd hook: there is no run-time vd in the controller node yet."""
-    raise ParameterError(
-        f"vd = {vd:g} rad/s not applied: the controller takes vd only at start-up "
-        f"(drillstring-controller --ros-args -p vd:={vd:g}); run-time vd needs its parameter "
-        "service (the console's vd hook)")
+class VdRequests:
+    """vd requests in flight to the controller's parameter service (no I/O, time as argument).
+
+    Parameters
+    ----------
+    target : str
+        The controller node's fully qualified name (for the messages).
+    timeout_s : float, s
+        How long an answer is waited for.
+    max_pending : int
+        Requests in flight at once; more are refused (a flood never piles up).
+
+    Attributes
+    ----------
+    counts : dict of str to int
+        requested, applied, refused (by the controller), unanswered (timed out).
+    """
+
+    def __init__(self, target: str, timeout_s: float = 5.0, max_pending: int = 8) -> None:
+        self.target = target
+        self.timeout_s = positive("vd timeout_s", timeout_s)
+        self.max_pending = int(max_pending)
+        self._pending: dict[int, tuple[int, float, float]] = {}  # key -> (client, vd, deadline)
+        self._next = 0
+        self.counts = dict.fromkeys(("requested", "applied", "refused", "unanswered"), 0)
+
+    def add(self, client: int, vd: float, now: float) -> int:
+        """A request of ``client`` for ``vd`` (rad/s) sent at ``now`` (s); returns its key.
+
+        Raises
+        ------
+        ParameterError
+            If :attr:`max_pending` requests are in flight already.
+        """
+        if len(self._pending) >= self.max_pending:
+            raise ParameterError(f"vd = {vd:g} rad/s: {len(self._pending)} vd requests are "
+                                 f"waiting for {self.target} already; try again")
+        self._next += 1
+        self._pending[self._next] = (client, float(vd), now + self.timeout_s)
+        self.counts["requested"] += 1
+        return self._next
+
+    def answered(self, key: int, successful: bool, reason: str) -> tuple[int, bool, str] | None:
+        """The controller's answer to request ``key``: (client, ok, message), or None for a
+        request given up on already."""
+        entry = self._pending.pop(key, None)
+        if entry is None:
+            return None
+        client, vd, _ = entry
+        if successful:
+            self.counts["applied"] += 1
+            return client, True, f"vd = {vd:g} rad/s set on {self.target}"
+        self.counts["refused"] += 1
+        return client, False, f"vd = {vd:g} rad/s refused by {self.target}: {reason}"
+
+    def expired(self, now: float) -> list[tuple[int, int, str]]:
+        """Requests unanswered at ``now``, forgotten: (key, client, message) each."""
+        out = []
+        for key, (client, vd, deadline) in list(self._pending.items()):
+            if now >= deadline:
+                del self._pending[key]
+                self.counts["unanswered"] += 1
+                text = f"vd = {vd:g} rad/s: no answer from {self.target} within " \
+                       f"{self.timeout_s:g} s"
+                out.append((key, client, text))
+        return out
+
+    def __len__(self) -> int:
+        return len(self._pending)
 
 
 class ConsoleCore:
@@ -62,20 +127,17 @@ class ConsoleCore:
         How much history the page gets (the plots' time span).
     ssi_window_s : float, s
         Severity window (the project's convention: 20 s).
-    vd_hook : callable, optional
-        Where checked vd requests go (default :func:`vd_hook_unavailable`).
     max_samples : int
         Hard bound on the samples kept, whatever the publish rate.
     """
 
     def __init__(self, history_s: float = 180.0, ssi_window_s: float = 20.0,
-                 vd_hook: VdHook | None = None, max_samples: int = 200_000) -> None:
+                 max_samples: int = 200_000) -> None:
         for name, v in (("history_s", history_s), ("ssi_window_s", ssi_window_s)):
             if not (math.isfinite(v) and v > 0):
                 raise ParameterError(f"{name} = {v!r}: must be a finite number > 0 s")
         self.history_ns = s_to_ns(history_s)
         self.ssi_window_s = float(ssi_window_s)
-        self.vd_hook: VdHook = vd_hook or vd_hook_unavailable
         self._rows: deque[tuple[float, ...]] = deque(maxlen=max_samples)
         self._t_ns: deque[int] = deque(maxlen=max_samples)
         self._new: list[tuple[float, ...]] = []
@@ -131,10 +193,11 @@ class ConsoleCore:
         self.wob_setpoint = float(value)
 
     def on_controller_state(self, data: Sequence[float]) -> None:
-        """``controller/state`` (stamp, reference, feedback, error, command, enabled)."""
-        if len(data) >= 6:
-            self.vd = float(data[1]) if math.isfinite(data[1]) else None
-            self.enabled = bool(data[5])
+        """``controller/state``, entries in the controller's order (:data:`STATE_FIELDS`)."""
+        if len(data) >= len(STATE_FIELDS):
+            vd = float(data[_REFERENCE])
+            self.vd = vd if math.isfinite(vd) else None
+            self.enabled = bool(data[_ENABLED])
 
     def on_enable(self, flag: bool) -> None:
         """``controller/enable`` as published (the controller's own state wins once seen)."""
