@@ -222,8 +222,9 @@ def test_twenty_browsers_are_served_while_one_stalls(console_rig, h):
                                          "/drillstring/drillstring_controller")
         await asyncio.to_thread(h.wait_for, lambda: diag.reference == 4.5, 10,
                                 "the controller's reference at 4.5 rad/s")
-        s = socket.create_connection((host, int(port)))
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        s = socket.socket()
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # before connect: a small window
+        s.connect((host, int(port)))
         stalled = await websockets.connect(ws_url, sock=s, max_size=None)  # never reads
         results = await asyncio.gather(*(reader(i) for i in range(20)))
         for kinds in results:

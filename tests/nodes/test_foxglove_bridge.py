@@ -200,8 +200,9 @@ def test_twenty_clients_are_served_while_one_stalls(rig, h):
 
     async def stalled():
         # a client that subscribes to everything and then never reads (tiny receive buffer)
-        s = socket.create_connection(urlsplit(url))
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        s = socket.socket()
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # before connect: a small window
+        s.connect(urlsplit(url))
         c = await FoxgloveClient.connect(url, sock=s)
         await c.subscribe(*c.channels)
         return c

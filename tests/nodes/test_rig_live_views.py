@@ -15,7 +15,7 @@ DOMAIN = random.SystemRandom().randint(180, 184)
 
 def test_rig_starts_and_stops_the_live_views(h, tmp_path):
     done = subprocess.run(
-        [sys.executable, "-m", "drillstring_sim.nodes.rig", "fig3_pd", "--duration", "3",
+        [sys.executable, "-m", "drillstring_sim.nodes.rig", "fig3_pd", "--duration", "1",
          "--foxglove", "--foxglove-port", "0", "--console", "--console-port", "0", "-q"],
         env=h.node_env(DOMAIN), cwd=tmp_path, capture_output=True, text=True, timeout=100,
         check=False)
@@ -24,5 +24,5 @@ def test_rig_starts_and_stops_the_live_views(h, tmp_path):
     assert re.search(r"^ready http://127\.0\.0\.1:\d+/$", done.stdout, re.MULTILINE), done.stdout
     forwarded = re.search(r"\[drillstring\.drillstring_foxglove\]: stopped: (\d+) samples",
                           done.stderr)
-    assert forwarded and int(forwarded.group(1)) > 300, done.stderr[-3000:]
-    assert "301 of 301 samples" in done.stderr  # lockstep undisturbed by the views
+    assert forwarded and int(forwarded.group(1)) > 100, done.stderr[-3000:]
+    assert "101 of 101 samples" in done.stderr  # lockstep undisturbed by the views

@@ -131,8 +131,11 @@ ROSDEP_KEYS = {
 }
 #: Libraries rosdep has no key for: pip installs them (ros2/python_deps.py; lz4 and dask are
 #: optional extras), so no package.xml entry; typing_extensions is read by type checkers only.
-#: The ROS message packages the rclpy backend imports are checked separately.
-PIP_ONLY = {"mcap", "rosbags", "cyclonedds", "zstandard", "lz4", "dask", "typing_extensions"}
+#: foxglove (foxglove-sdk) has no key, and the live views need websockets >= 14 (its asyncio
+#: API), newer than the distributions' python3-websockets. The ROS message packages the rclpy
+#: backend imports are checked separately.
+PIP_ONLY = {"mcap", "rosbags", "cyclonedds", "zstandard", "lz4", "dask", "typing_extensions",
+            "foxglove", "websockets"}
 PROJECT = set(PACKAGES)
 
 

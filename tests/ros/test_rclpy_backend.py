@@ -277,3 +277,66 @@ def test_dds_backend_receives_from_ros_node(rclpy_transport):
     finally:
         child.kill()
         child.wait(timeout=10)
+
+
+DDS_PARAMETERS_CHILD = """
+import json, sys, threading, time
+from drillstring_common.ros.parameter_services import ParameterClient
+from drillstring_common.ros.parameters import ParameterSpec
+from drillstring_common.ros.transport import create_transport
+with create_transport("dds") as t:
+    node = t.create_node("dds_target", "/pc")
+    node.declare_parameters([ParameterSpec("vd", 6.0, "rad/s")],
+                            on_change=lambda v: print(json.dumps(v), flush=True))
+    pc = ParameterClient(node, "/pc/rcl_target")
+    calls = []
+    threading.Thread(target=lambda: [calls.append(ln) for ln in sys.stdin], daemon=True).start()
+    print("ready", flush=True)
+    end = time.monotonic() + 30
+    while time.monotonic() < end:
+        t.spin_once(0.01)
+        if calls and pc.ready():
+            calls.pop()
+            pc.set({"vd": 3.5}, lambda r: print(json.dumps([x.successful for x in r]),
+                                                 flush=True))
+"""
+
+
+@pytest.mark.rclpy
+@pytest.mark.dds
+@pytest.mark.timeout(60)
+def test_parameter_clients_across_the_backends(rclpy_transport):
+    """rclpy's client sets a DDS-backend node's parameter, the DDS backend's client sets an
+    rclpy node's (rclpy's own parameter services)."""
+    from drillstring_common.ros.parameter_services import ParameterClient
+    from drillstring_common.ros.parameters import ParameterSpec
+
+    env = {k: v for k, v in os.environ.items() if k != "CYCLONEDDS_URI"}
+    env.update(ROS_DOMAIN_ID=str(DOMAIN), PYTHONPATH=str(ROOT))
+    child = subprocess.Popen([sys.executable, "-c", DDS_PARAMETERS_CHILD], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True, env=env)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(child.stdout), daemon=True)
+    try:
+        reader.start()
+        node = rclpy_transport.create_node("rcl_target", "/pc")
+        node.declare_parameters([ParameterSpec("vd", 6.0, "rad/s")])
+        pc = ParameterClient(node, "/pc/dds_target")
+        deadline = time.monotonic() + 20
+        while not ("ready\n" in lines and pc.ready()) and time.monotonic() < deadline:
+            spin_for(rclpy_transport, 0.05)
+        got = []
+        pc.set({"vd": 4.5}, got.append)
+        while not got and time.monotonic() < deadline:
+            spin_for(rclpy_transport, 0.05)
+        assert [r.successful for r in got[0]] == [True]
+        child.stdin.write("call\n")
+        child.stdin.flush()
+        while "[true]\n" not in lines and time.monotonic() < deadline:
+            spin_for(rclpy_transport, 0.05)
+        assert '{"vd": 4.5}\n' in lines and "[true]\n" in lines, lines
+        assert node.rclpy_node.get_parameter("vd").value == 3.5
+    finally:
+        child.stdin.close()
+        child.kill()
+        child.wait(timeout=10)
