@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from drillstring_common.errors import ParameterError
 from drillstring_common.ros import msgs, topics, typesupport
+from drillstring_common.timebase import NS_PER_S
 from drillstring_sim import metrics
 from drillstring_sim.nodes._console_core import COLUMNS, ConsoleCore, VdRequests
 from drillstring_sim.nodes._foxglove_core import BridgeCore, TimeSource, bridge_channels
@@ -20,7 +21,7 @@ from drillstring_sim.nodes._operator import RateLimit, operator_command
 from drillstring_sim.nodes._outbox import Outbox, Outboxes
 from drillstring_sim.result import SimResult
 
-NS = 1_000_000_000
+NS = NS_PER_S
 
 # --- bounded outboxes ---------------------------------------------------------------------------
 
