@@ -52,6 +52,8 @@ setup(
     zip_safe=False,
     entry_points={
         "console_scripts": [
+            "console = drillstring_sim.nodes.console:main",
+            "foxglove = drillstring_sim.nodes.foxglove:main",
             "observer = drillstring_sim.nodes.observer:main",
             "plant = drillstring_sim.nodes.plant:main",
             "record = drillstring_sim.nodes.recorder:main",

@@ -15,6 +15,8 @@ The static tests (links, manifests, entry points against ``pyproject.toml``) nee
 from __future__ import annotations
 
 import ast
+import hashlib
+import json
 import os
 import shutil
 import subprocess
@@ -31,6 +33,8 @@ PACKAGES = ("drillstring_common", "drillstring_control", "drillstring_sim")
 
 #: (ROS package, executable, module) exactly as the wrappers' setup.py files declare them.
 EXECUTABLES = (
+    ("drillstring_sim", "console", "drillstring_sim.nodes.console"),
+    ("drillstring_sim", "foxglove", "drillstring_sim.nodes.foxglove"),
     ("drillstring_sim", "observer", "drillstring_sim.nodes.observer"),
     ("drillstring_sim", "plant", "drillstring_sim.nodes.plant"),
     ("drillstring_sim", "record", "drillstring_sim.nodes.recorder"),
@@ -356,6 +360,25 @@ def test_build_installs_parameter_files(build):
         assert sorted(p.name for p in (share / sub).glob("*.yaml")) == sorted(
             p.name for p in (REPO / "config" / sub).glob("*.yaml")
         )
+
+
+@pytest.mark.slow
+def test_build_installs_the_console_page(build):
+    # the console serves its page and vendored uPlot from the installed package (no network),
+    # found as the server finds it: importlib.resources, with the workspace's environment
+    here = REPO / "drillstring_sim/nodes/console_static"
+    shipped = sorted(p.relative_to(here).as_posix() for p in here.rglob("*") if p.is_file())
+    assert "vendor/uplot/uPlot.iife.min.js" in shipped and "index.html" in shipped
+    code = ("import hashlib, json, sys; from drillstring_sim.nodes._console_server import STATIC; "
+            "print(json.dumps([str(STATIC), {n: hashlib.sha256(STATIC.joinpath(*n.split('/'))"
+            ".read_bytes()).hexdigest() for n in sys.argv[1:]}]))")
+    done = subprocess.run([sys.executable, "-c", code, *shipped], check=False,
+                          cwd=build.workspace, env=build.env, capture_output=True, text=True,
+                          timeout=RUN_TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    where, digests = json.loads(done.stdout)
+    assert Path(where).resolve().is_relative_to(build.workspace.resolve()), where
+    assert digests == {n: hashlib.sha256((here / n).read_bytes()).hexdigest() for n in shipped}
 
 
 @pytest.mark.slow
