@@ -13,7 +13,11 @@ from drillstring_sim.scenario import preset
 from drillstring_sim.simulate import simulate
 
 SCENARIOS = ["fig2_open_loop", "fig3_pd", "fig5_wob_steps"]
-MODES = ["continuous", "sampled"]
+#: Whole preset runs in continuous mode. Sampled mode has its own two-path oracle, tighter
+#: (1e-7 rad/s) over 240 s of each preset, in tests/physics/test_expo.py: the sampled
+#: reference restarts solve_ivp every control period, and repeating it over 500 s here cost a
+#: minute of the suite for a looser bound.
+MODES = ["continuous"]
 
 
 def scenario(name: str, mode: str, physics_step: float | None = None):
