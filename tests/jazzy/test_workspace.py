@@ -65,8 +65,11 @@ def _sh(ws: Path, cmd: str, *, domain: int = 170, source_install: bool = True,
 def test_pkg_executables_and_ros2_run(workspace):
     sim = _sh(workspace, "ros2 pkg executables drillstring_sim").stdout.split("\n")
     ctl = _sh(workspace, "ros2 pkg executables drillstring_control").stdout.split("\n")
-    assert sorted(filter(None, sim)) == [f"drillstring_sim {e}" for e in
-                                         ("plant", "record", "replay", "wob")]
+    # every console script the wrapper declares (tests/packaging checks them against pip's)
+    setup_py = (jazzy_env.ROOT / "ros2/drillstring_sim/setup.py").read_text(encoding="utf-8")
+    declared = re.findall(r'^\s*"(\w+) = drillstring_sim\.', setup_py, re.MULTILINE)
+    assert {"plant", "record", "replay", "wob"} <= set(declared)
+    assert sorted(filter(None, sim)) == [f"drillstring_sim {e}" for e in sorted(declared)]
     assert list(filter(None, ctl)) == ["drillstring_control controller"]
     for pkg, exe in (("drillstring_sim", "plant"), ("drillstring_control", "controller")):
         p = _sh(workspace, f"ros2 run {pkg} {exe} --help")
