@@ -6,6 +6,10 @@ import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
+#: Name of the joint whose ``joint_states`` effort is the surface torque sub's reading (N·m):
+#: a distributed-string plant's probe at 0 m. The controller and observer nodes read it.
+TORQUE_SUB_JOINT = "torque_sub"
+
 
 class Measurement(NamedTuple):
     """What a controller sees at one instant (a NamedTuple: cheap to build per RK stage).

@@ -11,7 +11,10 @@ scenario's ``controller:`` block:
 * the drive's ``actuator.slew_rate``, ``actuator.lag``, ``actuator.delay`` (any non-zero
   one puts the law behind :class:`~drillstring_control.actuator.Actuated`);
 * the controller node's torque-sub model ``sensor.surface_stiffness`` and
-  ``sensor.surface_damping`` (what the node computes ``surface_torque`` with);
+  ``sensor.surface_damping`` (what the node computes ``surface_torque`` with when
+  joint_states has no ``torque_sub`` joint), and ``sensor.bit_speed_source`` (the bit speed
+  the law reads: ``measured``, the bit joint, or ``estimate``, drillstring-observer's
+  ``bit_velocity_estimate``);
 * each law's own, under its name (``pd.k1``, ``pid.ki``, ``softspeed.kp``, ...).
 
 A :class:`ControllerSpec` holds validated values, not a controller: each run builds a fresh
@@ -50,9 +53,18 @@ SURFACE_STIFFNESS = LawParameter("sensor.surface_stiffness", 700.0,
 SURFACE_DAMPING = LawParameter("sensor.surface_damping", 150.0,
                                "torque-sub model: first section's damping (N·m·s/rad)")
 
+#: Where the controller node takes the bit speed from.
+BIT_SPEED_SOURCES = ("measured", "estimate")
+BIT_SPEED_SOURCE = LawParameter(
+    "sensor.bit_speed_source", "measured",
+    "bit speed the law reads: measured (joint_states' bit joint) or estimate "
+    "(bit_velocity_estimate from drillstring-observer; the bit angle is its integral) "
+    "(restart to change)", read_only=True)
+
 #: Every parameter, in the order the controller node declares them.
 PARAMETERS: tuple[LawParameter, ...] = (
     CONTROLLER, *SHARED, *actuator.PARAMETERS, SURFACE_STIFFNESS, SURFACE_DAMPING,
+    BIT_SPEED_SOURCE,
     *(q for cls in LAWS.values() for q in cls.own),
 )
 #: Default value of every parameter, by name.
@@ -111,6 +123,15 @@ def surface_coupling(params: Mapping[str, Any], *, where: str = "") -> tuple[flo
         raise ConfigError(f"{where + ': ' if where else ''}{e}") from None
 
 
+def bit_speed_source(params: Mapping[str, Any], *, where: str = "") -> str:
+    """``measured`` or ``estimate``: where the controller node takes the bit speed from."""
+    v = complete(params, where=where)[BIT_SPEED_SOURCE.name]
+    if v not in BIT_SPEED_SOURCES:
+        raise ConfigError(f"{where + ': ' if where else ''}{BIT_SPEED_SOURCE.name} = {v!r}: "
+                          f"must be one of {', '.join(BIT_SPEED_SOURCES)}")
+    return v
+
+
 @dataclass(frozen=True)
 class ControllerSpec:
     """A controller as data: complete, validated parameter values.
@@ -132,6 +153,7 @@ class ControllerSpec:
         """Checked by building the law once (errors as :func:`build`)."""
         p = complete(params or {}, where=where)
         build(p, where=where)
+        bit_speed_source(p, where=where)
         return cls(tuple(sorted(p.items())))
 
     @classmethod

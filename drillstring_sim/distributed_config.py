@@ -2,7 +2,7 @@
 
 A plant parameter file selects its string model with ``string_model``: ``lumped`` (the
 default, the paper's 4-disk chain, :func:`drillstring_sim.plant_config.plant_config_from_params`)
-or ``distributed`` (this module). A distributed plant's parameters (node
+or ``distributed`` (this module); :mod:`drillstring_sim.plant_models` dispatches. A distributed plant's parameters (node
 ``drillstring_plant``; nested maps become dotted names)::
 
     string_model: distributed
@@ -52,10 +52,6 @@ from drillstring_sim.physics.distributed_params import (
     WallFriction,
 )
 from drillstring_sim.physics.friction import FrictionParams
-from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
-from drillstring_sim.scenario import node_values
-
-STRING_MODELS = ("lumped", "distributed")
 
 
 @dataclass(frozen=True)
@@ -118,20 +114,41 @@ DISTRIBUTED_PARAMETERS: frozenset[str] = frozenset(
 )
 
 
-def plant_config_for(params: Mapping[str, Any], *, where: str = ""
-                     ) -> PlantConfig | DistributedPlantConfig:
-    """The plant configuration the parameters select with ``string_model`` (default
-    ``lumped``)."""
-    prefix = f"{where}: " if where else ""
-    model = params.get("string_model", "lumped")
-    if model not in STRING_MODELS:
-        raise ConfigError(
-            f"{prefix}string_model = {model!r} is unknown; valid: {', '.join(STRING_MODELS)}"
-        )
-    if model == "lumped":
-        rest = {k: v for k, v in params.items() if k != "string_model"}
-        return plant_config_from_params(rest, where=where)
-    return distributed_config_from_params(params, where=where)
+#: name (or ``head.*``) -> description with the unit: what ``ros2 param describe`` shows.
+PARAMETER_DOCS: dict[str, str] = {
+    "section_names": "the string's sections, surface first (numbers under sections.<name>)",
+    "sections.*": "a section's length, od, id (m), density (kg/m³), shear_modulus (Pa), "
+                  "contact_od (m)",
+    "probes.*": "depth of a joint published between top drive and bit (m); 0 m = torque sub",
+    "top_drive.inertia": "top-drive inertia (kg·m²)",
+    "top_drive.damping": "top-drive viscous damping to ground (N·m·s/rad)",
+    "wall.law": "wall friction law: threshold, karnopp_stribeck or karnopp_coulomb",
+    "wall.mu_static": "static wall friction coefficient",
+    "wall.mu_dynamic": "dynamic wall friction coefficient",
+    "wall.stribeck_decay": "Stribeck decay of the wall law (s/rad)",
+    "wall.threshold_speed": "threshold law: speed below which the static level holds (rad/s)",
+    "wall.gravity": "gravity (m/s²)",
+    "wall.mud_density": "mud density for buoyancy (kg/m³)",
+    "inclination.md": "survey stations, measured depth (m)",
+    "inclination.angle": "inclination at the stations (rad)",
+    "damping_rate": "distributed viscous damping rate (1/s)",
+    "bit.radius": "bit radius (m)",
+    "bit.inertia": "inertia lumped at the bit (kg·m²)",
+    "bit.law": "rock-bit friction law: karnopp_stribeck or karnopp_coulomb",
+    "bit.mu_static": "static rock-bit friction coefficient",
+    "bit.mu_dynamic": "dynamic rock-bit friction coefficient",
+    "bit.stribeck_decay": "rock-bit Stribeck decay (s/rad)",
+    "bit.stick_band": "rock-bit Karnopp stick band (rad/s)",
+    "cells": "elements of the chain (when cell_time is 0)",
+    "cell_time": "grid by wave travel: one element per cell_time s (0: use cells)",
+    "wob": "weight on bit at start (N); 0 = off bottom; step it on the wob topic",
+    "physics_step": "largest integration step (s)",
+    "publish_period": "period of joint_states and the velocity topics (s)",
+    "initial_torque": "drive torque held before the first command (N·m)",
+    "watchdog_timeout": "node time without a torque command before the safe torque (s)",
+    "safe_torque": "drive torque applied while the watchdog has tripped (N·m)",
+    "max_torque_command": "commands with a larger |u| are rejected (N·m)",
+}
 
 
 def distributed_config_from_params(params: Mapping[str, Any], *, where: str = ""
@@ -177,13 +194,40 @@ def distributed_config_from_params(params: Mapping[str, Any], *, where: str = ""
         raise ConfigError(f"{prefix}{e}") from None
 
 
+def distributed_plant_params(cfg: DistributedPlantConfig) -> dict[str, Any]:
+    """Flat parameters that rebuild ``cfg`` exactly (the inverse of
+    :func:`distributed_config_from_params`; a section's absent ``contact_od`` stays absent)."""
+    st = cfg.string
+    out: dict[str, Any] = {"string_model": "distributed",
+                           "section_names": [sec.name for sec in st.sections]}
+    for sec in st.sections:
+        for f in fields(sec):
+            v = getattr(sec, f.name)
+            if f.name != "name" and v is not None:
+                out[f"sections.{sec.name}.{f.name}"] = v
+    for head, obj in (("top_drive", st.top_drive), ("wall", st.wall)):
+        out.update((f"{head}.{f.name}", getattr(obj, f.name)) for f in fields(obj))
+    out["inclination.md"] = list(st.inclination.md)
+    out["inclination.angle"] = list(st.inclination.inclination)
+    out.update({"bit.radius": st.bit.radius, "bit.inertia": st.bit.inertia,
+                "bit.law": st.bit.law})
+    out.update((f"bit.{f.name}", getattr(st.bit.friction, f.name))
+               for f in fields(FrictionParams))
+    out["damping_rate"] = st.damping_rate
+    out.update((f"probes.{name}", depth) for name, depth in st.probes)
+    out.update((k, getattr(cfg, k)) for k in sorted(_RUN_KEYS))
+    return out
+
+
 def load_well(path, *, fqn: str = PLANT_FQN) -> DistributedPlantConfig:
     """Read a well preset (a ROS 2 parameter file, ``config/wells/*.yaml``): the parameters
     it gives the plant node ``fqn`` (rcl's node matching)."""
-    cfg = plant_config_for(node_values(load_params(path), fqn), where=str(path))
-    if not isinstance(cfg, DistributedPlantConfig):
+    from drillstring_sim.scenario import node_values  # the scenario loader reads presets too
+
+    values = node_values(load_params(path), fqn)
+    if values.get("string_model") != "distributed":
         raise ConfigError(f"{path}: string_model is not 'distributed': not a well preset")
-    return cfg
+    return distributed_config_from_params(values, where=str(path))
 
 
 # ---------------------------------------------------------------------------- helpers

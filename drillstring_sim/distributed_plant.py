@@ -23,6 +23,7 @@ import numpy as np
 
 from drillstring_common.checks import finite, non_negative
 from drillstring_common.errors import ParameterError
+from drillstring_common.measurement import Measurement
 from drillstring_sim.distributed_config import DistributedPlantConfig
 from drillstring_sim.physics.distributed import DistributedStepper
 from drillstring_sim.physics.model import MODE_NAMES
@@ -69,6 +70,12 @@ class DistributedSample:
     @property
     def bit_speed(self) -> float:
         return self.velocity[-1]
+
+    def measurement(self) -> Measurement:
+        """The controller's view: top drive as the table, the bit as the bit, and the
+        surface torque (what a probe at 0 m, the torque sub, reads: the same float)."""
+        return Measurement(self.position[0], self.position[-1], self.velocity[0],
+                           self.velocity[-1], self.surface_torque)
 
 
 class Profile(NamedTuple):
@@ -126,6 +133,11 @@ class DistributedPlantCore:
     def state(self) -> np.ndarray:
         return self.stepper.x
 
+    @property
+    def mode(self) -> int:
+        """Bit STICK / SLIP_POS / SLIP_NEG now."""
+        return self.stepper.bit_mode
+
     def set_torque(self, u: float) -> None:
         """Hold drive torque ``u`` (N·m) from now on."""
         self.torque = finite("drive_torque", u)
@@ -161,6 +173,14 @@ class DistributedPlantCore:
             wob=self.wob,
             mode=s.bit_mode,
         )
+
+    def measurement(self) -> Measurement:
+        """What a controller sees now (:meth:`DistributedSample.measurement`)."""
+        return self.sample().measurement()
+
+    def describe(self) -> dict[str, object]:
+        """The model's settings for a result's ``meta``."""
+        return {"string_model": "distributed", "cells": self.mesh.cells}
 
     def profile(self) -> Profile:
         """Angle, speed and torque along the string now (copies)."""

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 from drillstring_common.checks import finite, non_negative
 from drillstring_common.errors import ParameterError
+from drillstring_common.measurement import Measurement
+from drillstring_sim.joint_states import efforts
 from drillstring_sim.physics.model import MODE_NAMES, bit_torque
 from drillstring_sim.physics.stepper import GridSamples, HybridStepper, TorqueInput, held
 from drillstring_sim.plant_config import PlantConfig
@@ -43,6 +45,12 @@ class PlantSample:
     def mode_name(self) -> str:
         return MODE_NAMES[self.mode]
 
+    @property
+    def effort(self) -> list[float]:
+        """``joint_states`` effort: drive torque on the table, rock-bit torque on the bit,
+        0 on the disks between (N·m)."""
+        return efforts(self.drive_torque, self.bit_torque, len(self.position))
+
 
 class Plant:
     """Drill string with a held table torque and weight on bit.
@@ -58,6 +66,9 @@ class Plant:
     def __init__(self, cfg: PlantConfig, x0: Sequence[float] | None = None, t0: float = 0.0):
         self.cfg = cfg
         self.model = cfg.model()
+        self.joint_names = cfg.chain.disk_names
+        # the torque sub below the table reads the first spring-damper (surface-only laws)
+        self._coupling = (cfg.chain.stiffness[0], cfg.chain.damping[0])
         n = self.model.n
         self.torque = cfg.initial_torque
         self.wob = cfg.wob
@@ -83,6 +94,11 @@ class Plant:
     @property
     def state(self) -> list[float]:
         return self.stepper.x
+
+    @property
+    def mode(self) -> int:
+        """Bit STICK / SLIP_POS / SLIP_NEG now."""
+        return self.stepper.mode
 
     def set_torque(self, u: float) -> None:
         """Hold table torque ``u`` (N·m) from now on."""
@@ -120,6 +136,14 @@ class Plant:
             wob=self.wob,
             mode=self.stepper.mode,
         )
+
+    def measurement(self) -> Measurement:
+        """What a controller sees now: table and bit, and the torque sub's reading."""
+        return Measurement.from_state(self.stepper.x, self._coupling)
+
+    def describe(self) -> dict[str, str]:
+        """The model's settings for a result's ``meta``."""
+        return {"integrator": self.cfg.integrator, "friction_law": self.cfg.friction_law}
 
     def counters(self) -> dict[str, int]:
         s = self.stepper

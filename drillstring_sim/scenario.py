@@ -9,11 +9,17 @@ A scenario file names a ROS 2 parameter file for the plant and controller
     duration: 500.0                   # s
     physics_step: 0.01                # s, overrides the plant's (base step)
     integrator: expo                  # overrides the plant's (stepper method)
-    control_mode: continuous          # or sampled
+    control_mode: continuous          # or sampled (the default, and the only mode, for a
+                                      # distributed string: string_model: distributed)
     control_period: 0.01              # s (sampled mode)
     controller: {controller: pd, t_on: 33.0}     # overrides of drillstring_controller params
     plant: {}                                    # overrides of drillstring_plant params
     wob_schedule: [[200.0, 20000.0], [350.0, 10000.0]]   # [t s, WOB N] steps after t = 0
+
+``params_file`` may be a well preset (``config/wells/*.yaml``, ``string_model: distributed``):
+the plant is then the distributed string (:mod:`drillstring_sim.plant_models`), run with any
+registered controller. (The well scenarios' ``drive:`` block, MAIN.m's speed loop and its
+hand-over, runs offline only: :mod:`drillstring_sim.well_scenarios`.)
 
 The paper's scenarios are also embedded (:data:`PRESETS`), so the main job
 runs with no files at all; tests check the YAML files equal the presets.
@@ -35,7 +41,8 @@ from drillstring_common.ros.params_file import ParamOverrides, load_params
 from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
 from drillstring_control.base import Controller
 from drillstring_control.registry import ControllerSpec
-from drillstring_sim.plant_config import PlantConfig, plant_config_from_params
+from drillstring_sim.plant_config import PlantConfig
+from drillstring_sim.plant_models import PlantSettings, model_of, plant_config_for
 
 #: Parameters every ROS node has; not part of the plant's or the controller's configuration.
 GENERIC_PARAMETERS = frozenset({"use_sim_time"})
@@ -64,8 +71,8 @@ class Scenario:
     Attributes
     ----------
     name : str
-    plant : PlantConfig
-        Chain, friction, initial WOB, physics step, publish period.
+    plant : PlantConfig or DistributedPlantConfig
+        The string (either model), initial WOB, physics step, publish period.
     controller : ControllerSpec
         The law as data (a law object given here is turned into its parameters); every run
         builds a fresh law from it (``controller.build()``), so a scenario carries no state.
@@ -80,7 +87,7 @@ class Scenario:
     """
 
     name: str
-    plant: PlantConfig = field(default_factory=PlantConfig)
+    plant: PlantSettings = field(default_factory=PlantConfig)
     controller: ControllerSpec = field(default_factory=ControllerSpec.from_params)
     duration: float = 500.0
     control_mode: str = "continuous"
@@ -100,6 +107,9 @@ class Scenario:
             raise ConfigError(
                 f"control_mode = {self.control_mode!r}: must be one of {', '.join(CONTROL_MODES)}"
             )
+        if self.control_mode == "continuous" and model_of(self.plant).name != "lumped":
+            raise ConfigError(f"control_mode = continuous: the {model_of(self.plant).name} "
+                              "string runs under sampled control only")
         if self.control_mode == "continuous" and not self.controller.stateless:
             raise ConfigError(
                 f"controller {self.controller.law!r} has internal state: use control_mode sampled"
@@ -155,6 +165,11 @@ def scenario_from_mapping(
     """Build a :class:`Scenario` from a parsed scenario file."""
     if not isinstance(doc, Mapping):
         raise ConfigError(f"{where}: a scenario must be a map of keys")
+    if "drive" in doc:
+        raise ConfigError(f"{where}: drive = {doc['drive']!r}: a well scenario's drive (MAIN.m's "
+                          "speed loop, handing over to the controller) runs offline only, in "
+                          "drillstring_sim.well_scenarios.run_well_scenario; drillstring-sim "
+                          "and drillstring-rig run a registered controller (controller: ...)")
     unknown = sorted(set(doc) - SCENARIO_KEYS)
     if unknown:
         raise ConfigError(
@@ -178,12 +193,14 @@ def scenario_from_mapping(
         if key in doc:
             plant_p[key] = doc[key]
     ctrl_p = {**node_values(params, CONTROLLER_FQN), **dict(doc.get("controller") or {})}
-    plant = plant_config_from_params(plant_p, where=f"{where}: plant")
+    plant = plant_config_for(plant_p, where=f"{where}: plant")
     controller = ControllerSpec.from_params(ctrl_p, where=f"{where}: controller")
-    if doc.get("control_mode", "continuous") == "continuous" and "control_period" in doc:
+    # the 4-disk chain's default is the paper's continuous law; other strings are sampled
+    default_mode = "continuous" if model_of(plant).name == "lumped" else "sampled"
+    if doc.get("control_mode", default_mode) == "continuous" and "control_period" in doc:
         raise ConfigError(f"{where}: control_period = {doc['control_period']!r} has no effect "
                           "in continuous control mode: set control_mode: sampled, or drop it")
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = {"control_mode": default_mode}
     for key in ("duration", "control_mode", "control_period", "description"):
         if key in doc:
             kwargs[key] = doc[key]

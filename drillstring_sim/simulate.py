@@ -2,14 +2,15 @@
 
 The run is driven on an integer-nanosecond timeline so that samples land on
 exact multiples of the publish period, as the live plant stamps them. The
-same :class:`~drillstring_sim.plant.Plant` steps the live plant node,
-so a lockstep rig run reproduces a sampled offline run.
+same plant (either string model, :func:`drillstring_sim.plant_models.make_plant`)
+steps the live plant node, so a lockstep rig run reproduces a sampled offline run.
 
 Continuous control hands the plant whole intervals between real breakpoints
 (controller switches, WOB steps) together with the publish grid inside them
 (:meth:`Plant.advance_grid`), so a multi-step integrator (``expo``) can cross
-many publish periods per step. Sampled control steps from one breakpoint (control
-sample, publish time, WOB step) to the next, exactly as the live plant does.
+many publish periods per step (the 4-disk chain only). Sampled control steps from one
+breakpoint (control sample, publish time, WOB step) to the next through the
+:class:`~drillstring_sim.plant_models.PlantModel` interface, exactly as the live plant does.
 """
 
 from __future__ import annotations
@@ -22,9 +23,10 @@ from drillstring_common.errors import ConfigError
 from drillstring_common.measurement import Measurement
 from drillstring_common.timebase import ns_to_s, ns_to_s_array, s_to_ns
 from drillstring_control.base import Controller
-from drillstring_sim.physics.model import bit_torque, bit_torques
+from drillstring_sim.physics.model import bit_torques
 from drillstring_sim.physics.stepper import AffineTorque, GridSamples, TorqueInput
 from drillstring_sim.plant import Plant
+from drillstring_sim.plant_models import PlantModel, make_plant
 from drillstring_sim.result import SimResult
 from drillstring_sim.scenario import Scenario
 
@@ -148,29 +150,26 @@ def _grid_run(plant: Plant, stop: int, n: int, law: TorqueInput, rec: _Record, k
         rec.drive[k0:k1] = u
 
 
-def _run_sampled(sc: Scenario, plant: Plant, rec: _Record, pts: list[int], pub_ns: int,
+def _run_sampled(sc: Scenario, plant: PlantModel, rec: _Record, pts: list[int], pub_ns: int,
                  ctrl_ns: int) -> None:
     ctrl = sc.controller.build()  # fresh: no state from another run
-    model = plant.model
     wob_steps = {s_to_ns(t): w for t, w in sc.wob_schedule}
     held = plant.torque
-    # The surface torque sub reads the first section's torque (surface-only laws use it).
-    coupling = (model.chain.stiffness[0], model.chain.damping[0])
     for i, a in enumerate(pts):
         t = ns_to_s(a)
         if a in wob_steps:
             plant.set_wob(wob_steps[a])
-        x = plant.state
         before = held
         if a % ctrl_ns == 0:
-            held = ctrl.update(t, sc.control_period, Measurement.from_state(x, coupling))
+            # what the controller node reads from joint_states (torque sub included)
+            held = ctrl.update(t, sc.control_period, plant.measurement())
             plant.set_torque(held)
         if a % pub_ns == 0:
+            # the sample the plant node publishes: a lockstep rig matches it float for float
+            s = plant.sample()
             k = a // pub_ns
-            mode = plant.stepper.mode
-            rec.point(k, x, mode, plant.wob, held, before)
-            # Scalar, as Plant.sample computes it: a lockstep rig must match float for float.
-            rec.tb[k] = bit_torque(x, plant.wob, mode, model)
+            rec.point(k, (*s.position, *s.velocity), s.mode, s.wob, held, before)
+            rec.tb[k] = s.bit_torque
         if i + 1 < len(pts):
             plant.advance(ns_to_s(pts[i + 1]))
 
@@ -199,8 +198,8 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
             f"duration = {sc.duration!r} s is not a whole number of publish periods "
             f"({sc.plant.publish_period!r} s)"
         )
-    plant = Plant(sc.plant, x0=x0)
-    nd = plant.model.n
+    plant = make_plant(sc.plant, x0=x0)
+    nd = len(plant.joint_names)
     n = end_ns // pub_ns + 1
     rec = _Record(n, 2 * nd)
     pts = _breakpoints(sc, end_ns, pub_ns, ctrl_ns)
@@ -218,7 +217,7 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
         bit_torque=rec.tb,
         wob=rec.wob,
         mode=rec.mode,
-        disk_names=sc.plant.chain.disk_names,
+        disk_names=plant.joint_names,
         vd=sc.controller.reference,
         meta={
             "scenario": sc.name,
@@ -226,8 +225,7 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
             "control_period": sc.control_period,
             "physics_step": sc.plant.physics_step,
             "publish_period": sc.plant.publish_period,
-            "integrator": sc.plant.integrator,
-            "friction_law": sc.plant.friction_law,
+            **plant.describe(),
             **counters,
         },
         drive_torque=rec.drive,

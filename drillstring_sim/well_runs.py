@@ -130,9 +130,8 @@ def run_well(core: DistributedPlantCore, drive: Drive, duration: float, period: 
 
 
 def measurement(s: DistributedSample) -> Measurement:
-    """The controller's view of a sample: top drive as the table, the bit as the bit."""
-    return Measurement(s.position[0], s.position[-1], s.velocity[0], s.velocity[-1],
-                       s.surface_torque)
+    """The controller's view of a sample (:meth:`DistributedSample.measurement`)."""
+    return s.measurement()
 
 
 def controller_drive(controller: Controller, period: float) -> Drive:

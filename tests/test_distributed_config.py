@@ -13,9 +13,9 @@ from drillstring_sim.distributed_config import (
     DistributedPlantConfig,
     distributed_config_from_params,
     load_well,
-    plant_config_for,
 )
 from drillstring_sim.plant_config import PlantConfig
+from drillstring_sim.plant_models import plant_config_for
 from drillstring_sim.scenario import node_values
 from drillstring_sim.well_scenarios import load_well_scenario, well_scenario_from_mapping
 

@@ -29,8 +29,8 @@ def cfg():
 def test_sample_at_rest(cfg):
     core = DistributedPlantCore(cfg)
     s = core.sample()
-    assert s.joint_names == ("top_drive", "pipe_1000m", "bha_top", "bit")
-    assert s.position == (0.0,) * 4 and s.velocity == (0.0,) * 4
+    assert s.joint_names == ("top_drive", "torque_sub", "pipe_1000m", "bha_top", "bit")
+    assert s.position == (0.0,) * 5 and s.velocity == (0.0,) * 5
     assert s.surface_torque == 0.0 and s.bit_torque == 0.0 and s.mode == STICK
 
 
@@ -46,14 +46,18 @@ def test_surface_torque_is_the_first_element(cfg):
     i = int(np.searchsorted(core.mesh.node_depth, 1000.0)) - 1
     d0, d1 = core.mesh.node_depth[i], core.mesh.node_depth[i + 1]
     w = (1000.0 - d0) / (d1 - d0)
-    assert s.velocity[1] == pytest.approx((1 - w) * core.stepper.omega[i]
+    assert s.velocity[2] == pytest.approx((1 - w) * core.stepper.omega[i]
                                           + w * core.stepper.omega[i + 1])
     # effort: drive torque, the pipe's torque in the element holding each probe (the one
-    # below for bha_top, which sits on the node at the pipe/BHA boundary), rock torque
+    # below for torque_sub at 0 m and for bha_top, which sits on the node at the pipe/BHA
+    # boundary), rock torque
     k = core.mesh.stiffness
     j = int(np.flatnonzero(np.isclose(core.mesh.node_depth, 2240.92))[0])
-    assert s.effort == (15000.0, k[i] * (phi[i] - phi[i + 1]), k[j] * (phi[j] - phi[j + 1]),
-                        s.bit_torque)
+    assert s.effort == (15000.0, k[0] * (phi[0] - phi[1]), k[i] * (phi[i] - phi[i + 1]),
+                        k[j] * (phi[j] - phi[j + 1]), s.bit_torque)
+    # the torque sub reads the surface torque float for float (what the controller node
+    # takes from joint_states is what the offline measurement holds)
+    assert s.effort[1] == s.surface_torque == core.measurement().surface_torque
 
 
 def test_bit_on_bottom_reports_the_rock_torque(cfg):
@@ -99,7 +103,7 @@ def test_run_well_records_the_held_command(cfg):
     core = DistributedPlantCore(cfg)
     law = SoftSpeedController(kp=1000.0, ki=3000.0, vd=5.0, u0=8000.0)
     r = run_well(core, controller_drive(law, 0.01), 3.0, 0.01, profile_period=0.5)
-    assert r.t.shape == (301,) and r.velocity.shape == (301, 4)
+    assert r.t.shape == (301,) and r.velocity.shape == (301, 5)
     assert r.drive_torque[0] == pytest.approx(1000.0 * 5.0 + 8000.0)  # P e + I (= u0)
     assert r.profile_speed.shape == (7, core.mesh.n_nodes)
     m = measurement(core.sample())

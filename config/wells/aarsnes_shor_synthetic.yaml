@@ -26,7 +26,7 @@
       angle: [0.0, 0.0, 1.0471975511965976, 1.0471975511965976]   # rad: 0, 0, 60 deg, 60 deg
     damping_rate: 0.2             # 1/s: kt = 100 as 2 kt dt, dt = 1 ms (Pt = 1000 cells at 3 km)
     bit: {radius: 0.108, inertia: 0.0, law: karnopp_stribeck, mu_static: 0.8, mu_dynamic: 0.45, stribeck_decay: 0.9, stick_band: 1.0e-6}
-    probes: {pipe_1500m: 1500.0, bha_top: 2769.54}      # m
+    probes: {torque_sub: 0.0, pipe_1500m: 1500.0, bha_top: 2769.54}   # m; torque_sub: the surface torque
     wob: 0.0
     physics_step: 0.001
     publish_period: 0.01

@@ -27,7 +27,7 @@
       angle: [0.0, 0.0, 1.0471975511965976, 1.0471975511965976]   # rad
     damping_rate: 0.058823529411764705   # 1/s: kt = 50 as 2 kt dt, dt = 1/1700 s (Pt = 1500 cells)
     bit: {radius: 0.108, inertia: 0.0, law: karnopp_stribeck, mu_static: 0.8, mu_dynamic: 0.45, stribeck_decay: 0.9, stick_band: 1.0e-6}
-    probes: {pipe_1000m: 1000.0, bha_top: 2269.54}      # m
+    probes: {torque_sub: 0.0, pipe_1000m: 1000.0, bha_top: 2269.54}   # m; torque_sub: the surface torque
     wob: 0.0
     physics_step: 0.001
     publish_period: 0.01

@@ -50,6 +50,7 @@
       stribeck_decay: 0.9         # s/rad
       stick_band: 1.0e-6          # rad/s
     probes:                       # named depths published on joint_states, m
+      torque_sub: 0.0             # m: the torque sub (its effort: the surface torque)
       pipe_1000m: 1000.0
       bha_top: 2240.92
     wob: 0.0                      # N: off bottom

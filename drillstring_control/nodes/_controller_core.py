@@ -11,6 +11,13 @@ exactly what the offline sampled simulator computes), and handles the run-time s
 
 Both switched branches use :meth:`Controller.on_interval`, the same code path the offline
 simulator evaluates on either side of ``t_on``, so the floats are identical.
+
+Bit speed source (``sensor.bit_speed_source``): ``measured`` reads the bit joint of
+``joint_states``; ``estimate`` replaces it by the last ``bit_velocity_estimate``
+(:meth:`ControllerCore.on_estimate`: drillstring-observer's, from surface signals only) and
+the bit angle by the estimate's integral from the table angle of the first measurement (the
+string taken untwisted there), so a law such as PD runs on surface measurements only. A
+measurement before any estimate is rejected (the last command held).
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from drillstring_common.errors import ParameterError
-from drillstring_common.measurement import Measurement
+from drillstring_common.measurement import TORQUE_SUB_JOINT, Measurement
 from drillstring_common.timebase import ns_to_s, s_to_ns
 from drillstring_control.base import Controller, StatefulController
 
@@ -57,11 +64,15 @@ class ControlOutput:
 
 
 def measurement_from_joint_state(position: Sequence[float], velocity: Sequence[float],
-                                 coupling: tuple[float, float] | None = None) -> Measurement:
+                                 coupling: tuple[float, float] | None = None, *,
+                                 names: Sequence[str] = (),
+                                 effort: Sequence[float] = ()) -> Measurement:
     """Table (first joint) and bit (last joint) angle and speed from JointState arrays.
 
-    With ``coupling`` = (k N·m/rad, c N·m·s/rad) the surface torque is the first section's
-    ``k (φ_0 − φ_1) + c (ω_0 − ω_1)`` (what a torque sub below the table reads); else NaN.
+    The surface torque: the effort of the joint ``torque_sub`` if ``names`` has one (a
+    distributed string's probe at 0 m measures it); else, with ``coupling`` = (k N·m/rad,
+    c N·m·s/rad), the first section's ``k (φ_0 − φ_1) + c (ω_0 − ω_1)`` (what a torque sub
+    below the table of the 4-disk chain reads); else NaN.
 
     Raises
     ------
@@ -76,7 +87,16 @@ def measurement_from_joint_state(position: Sequence[float], velocity: Sequence[f
     m = Measurement(position[0], position[-1], velocity[0], velocity[-1])
     if not all(math.isfinite(v) for v in m[:4]):
         raise ParameterError(f"joint_states has non-finite table/bit values {tuple(m[:4])}")
-    if coupling is not None:
+    if TORQUE_SUB_JOINT in names:
+        i = list(names).index(TORQUE_SUB_JOINT)
+        if len(effort) <= i:
+            raise ParameterError(f"joint_states has {len(effort)} efforts: none for joint "
+                                 f"{TORQUE_SUB_JOINT!r} (number {i})")
+        tq = effort[i]
+        if not math.isfinite(tq):
+            raise ParameterError(f"joint_states gives a non-finite surface torque {tq!r}")
+        m = m._replace(surface_torque=tq)
+    elif coupling is not None:
         tq = coupling[0] * (position[0] - position[1]) + coupling[1] * (velocity[0] - velocity[1])
         if not math.isfinite(tq):
             raise ParameterError(f"joint_states gives a non-finite surface torque {tq!r}")
@@ -92,26 +112,39 @@ class ControllerCore:
     controller : Controller
     coupling : (float, float), optional
         Torque-sub model (N·m/rad, N·m·s/rad) the adapter uses to fill ``surface_torque``.
+    bit_speed_source : "measured" or "estimate"
+        Where the bit speed comes from (see the module docstring).
 
     Attributes
     ----------
     enabled : bool or None
         The last ``controller/enable`` value, None before any.
     counts : dict of str to int
-        ``measurements``, ``rejected_measurements``, ``enable_messages``.
+        ``measurements``, ``rejected_measurements``, ``enable_messages``, ``estimates``,
+        ``rejected_estimates``.
     logs : list of (int, str)
         Log records for the adapter (once per incident).
     """
 
     def __init__(self, controller: Controller,
-                 coupling: tuple[float, float] | None = None) -> None:
+                 coupling: tuple[float, float] | None = None, *,
+                 bit_speed_source: str = "measured") -> None:
+        if bit_speed_source not in ("measured", "estimate"):
+            raise ParameterError(f"bit_speed_source = {bit_speed_source!r}: must be measured "
+                                 "or estimate")
+        self.bit_speed_source = bit_speed_source
+        #: the last valid bit_velocity_estimate (rad/s), None before any
+        self.estimate: float | None = None
+        self._bit_angle: float | None = None  # integral of the estimate, rad
+        self._t_angle: float | None = None    # its time, s
         self.ctrl = controller
         #: (k, c) of the surface torque sub's section, for measurement_from_joint_state.
         self.coupling = coupling
         self.enabled: bool | None = None
         self.t_prev: float | None = None
         self.last: ControlOutput | None = None
-        self.counts = {"measurements": 0, "rejected_measurements": 0, "enable_messages": 0}
+        self.counts = {"measurements": 0, "rejected_measurements": 0, "enable_messages": 0,
+                       "estimates": 0, "rejected_estimates": 0}
         self.logs: list[tuple[int, str]] = []
         self._bad_run = 0
         self._on = controller.on_interval(math.inf)
@@ -148,6 +181,41 @@ class ControllerCore:
         self.enabled = flag
         if isinstance(self.ctrl, StatefulController):
             self.ctrl.force = flag  # a stateful law keeps its state and switches itself
+
+    @property
+    def uses_estimate(self) -> bool:
+        return self.bit_speed_source == "estimate"
+
+    def on_estimate(self, value: object) -> bool:
+        """A ``bit_velocity_estimate`` (rad/s) received now; the next measurement uses it.
+        Returns whether it was accepted (a finite number)."""
+        v = None if isinstance(value, bool) or not isinstance(value, (int, float)) else value
+        if v is None or not math.isfinite(v):
+            self.counts["rejected_estimates"] += 1
+            self._log(logging.WARNING, f"rejected bit_velocity_estimate {value!r}: must be a "
+                      "finite number; keeping the last one")
+            return False
+        self.counts["estimates"] += 1
+        self.estimate = float(v)
+        return True
+
+    def with_estimate(self, t: float, m: Measurement) -> Measurement:
+        """``m`` with the bit speed and angle from the estimate (``estimate`` source).
+
+        Raises
+        ------
+        ValueError
+            No estimate has arrived yet.
+        """
+        if self.estimate is None:
+            raise ParameterError("no bit_velocity_estimate yet (sensor.bit_speed_source = "
+                                 "estimate)")
+        if self._bit_angle is None or self._t_angle is None or t < self._t_angle:
+            self._bit_angle, self._t_angle = float(m.table_angle), t  # untwisted at the start
+        else:
+            self._bit_angle += (t - self._t_angle) * self.estimate
+            self._t_angle = t
+        return m._replace(bit_speed=self.estimate, bit_angle=self._bit_angle)
 
     def _active(self, t: float) -> bool:
         if self.enabled is not None:

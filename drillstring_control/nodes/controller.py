@@ -1,7 +1,10 @@
 """Controller node ``drillstring_controller``: one table-torque command per measurement.
 
-Subscribes ``joint_states`` (sensor_msgs/JointState) and ``controller/enable`` (std_msgs/Bool,
-latched); publishes ``table_torque`` (std_msgs/Float64, N·m) once per joint_states message,
+Subscribes ``joint_states`` (sensor_msgs/JointState), ``controller/enable`` (std_msgs/Bool,
+latched) and, with ``sensor.bit_speed_source`` = estimate, ``bit_velocity_estimate``
+(std_msgs/Float64, rad/s, drillstring-observer's: the law then reads no bit joint; each
+measurement waits up to 0.2 s for the estimate computed from it, else takes the last one);
+publishes ``table_torque`` (std_msgs/Float64, N·m) once per joint_states message,
 and ``controller/state`` (std_msgs/Float64MultiArray; its layout's dimension label lists the
 entries: stamp s, reference rad/s, feedback rad/s, error rad/s, command N·m, enabled 0/1).
 
@@ -13,7 +16,8 @@ arrived with them is used.
 Parameters (node key ``drillstring_controller``): controller (pd | constant | pid | softspeed |
 ztorque; ``--controller NAME`` overrides it), vd (rad/s), u0 (N·m), t_on (s, .inf = never),
 torque_limit (N·m, 0 = none), actuator.slew_rate / lag / delay, sensor.surface_stiffness /
-surface_damping (the torque sub's section, for ztorque), the law's own (pd.k1..k3,
+surface_damping (the torque sub's section, for ztorque, when joint_states has no
+``torque_sub`` joint), sensor.bit_speed_source (measured | estimate), the law's own (pd.k1..k3,
 pid.k1..k3, pid.ki, softspeed.kp, softspeed.ki, ztorque.kp, ztorque.ki, ztorque.impedance,
 ztorque.tau_f), and
 use_sim_time (the node clock follows /clock: it stamps /parameter_events; the law never reads
@@ -26,6 +30,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -47,6 +52,9 @@ from drillstring_control.nodes._controller_core import (
 PROG = "drillstring-controller"
 #: Longest wait for the plant's table_torque subscription before the first command (s).
 FIRST_MATCH_TIMEOUT_S = 5.0
+#: Estimate source: longest wall time a measurement waits for the estimate computed from it
+#: before the last estimate is used (s). The observer answers in well under 1 ms.
+ESTIMATE_WAIT_S = 0.2
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -72,14 +80,22 @@ class ControllerNode:
         self.msgs, self.core, self.node, self.log = msgs, core, node, log
         self.transport = node.transport
         self.pending_enable: list[bool] = []
-        self.pending_js: list[Any] = []
+        self.pending_js: list[tuple[float, Any]] = []  # (monotonic arrival, message)
+        self.pending_est: list[float] = []
+        self.stale_estimates = 0
         self.first = True
         sub = node.create_subscription
         # latched by the rig, or volatile from `ros2 topic pub`: both switch the law
         self.sub_enable = node.create_setpoint_subscription(
             topics.CONTROLLER_ENABLE.name, topics.CONTROLLER_ENABLE.type_name, self._on_enable)
         self.sub_js = sub(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
-                          topics.JOINT_STATES.qos, self.pending_js.append)
+                          topics.JOINT_STATES.qos,
+                          lambda m: self.pending_js.append((time.monotonic(), m)))
+        self.sub_est = None
+        if core.uses_estimate:
+            spec = topics.BIT_VELOCITY_ESTIMATE
+            self.sub_est = sub(spec.name, spec.type_name, spec.qos,
+                               lambda m: self.pending_est.append(m.data))
         self.pub_cmd = node.create_publisher(topics.TABLE_TORQUE.name,
                                              topics.TABLE_TORQUE.type_name,
                                              topics.TABLE_TORQUE.qos)
@@ -102,12 +118,23 @@ class ControllerNode:
         for flag in self.pending_enable:
             self.core.on_enable(flag)
         self.pending_enable.clear()
-        batch = self.pending_js[:]
-        self.pending_js.clear()
-        for js in batch:
+        while self.pending_js:
+            arrived, js = self.pending_js[0]
+            if self.core.uses_estimate:
+                if not self.pending_est:  # the estimate computed from this sample is due
+                    if time.monotonic() - arrived < ESTIMATE_WAIT_S:
+                        break
+                    self.stale_estimates += 1
+                for v in self.pending_est:  # the newest valid one counts
+                    self.core.on_estimate(v)
+                self.pending_est.clear()
+            self.pending_js.pop(0)
             t = self.msgs.to_seconds(js.header.stamp)
             try:
-                m = measurement_from_joint_state(js.position, js.velocity, self.core.coupling)
+                m = measurement_from_joint_state(js.position, js.velocity, self.core.coupling,
+                                                 names=js.name, effort=js.effort)
+                if self.core.uses_estimate:
+                    m = self.core.with_estimate(t, m)
             except ValueError as e:
                 out = self.core.reject(t, str(e))
             else:
@@ -130,12 +157,18 @@ class ControllerNode:
         spin = self.transport.spin_once
         timeout = 0.0 if busy_wait else 0.5
         while not stopper.stopped:
-            spin(timeout)
+            # a measurement waiting for its estimate: wake up to check the wait's end
+            spin(min(timeout, 0.01) if self.pending_js else timeout)
             if self.pending_js:
                 spin(0.0)  # anything that arrived with the measurement, enable included
                 self._process()
             elif self.pending_enable:
                 self._process()
+
+
+def _bit_speed_source(values: dict[str, Any], where: str) -> str:
+    return registry.bit_speed_source({k: v for k, v in values.items() if k != "use_sim_time"},
+                                     where=where)
 
 
 def _law(values: dict[str, Any], where: str) -> tuple[Any, tuple[float, float]]:
@@ -170,11 +203,16 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
         values = startup(lambda: node.declare_parameters(
             controller_parameter_specs(), on_set=live.on_set, on_change=live.on_change))
         ctrl, coupling = startup(lambda: live.start(values))
-        cores.append(ControllerCore(ctrl, coupling))
+        source = startup(lambda: _bit_speed_source(values, where))
+        cores.append(ControllerCore(ctrl, coupling, bit_speed_source=source))
         cn = ControllerNode(cores[0], node, log)
-        log.info("%s: %r, backend %s", node.fully_qualified_name, ctrl, node.transport.backend)
+        log.info("%s: %r, bit speed %s, backend %s", node.fully_qualified_name, ctrl, source,
+                 node.transport.backend)
         cn.spin(stopper, busy_wait=args.busy_wait)
         log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))
+        if cn.stale_estimates:
+            log.warning("%d measurement(s) used a stale estimate (none within %g s)",
+                        cn.stale_estimates, ESTIMATE_WAIT_S)
     return 0
 
 

@@ -21,12 +21,13 @@ from collections.abc import Sequence
 
 from drillstring_common.checks import finite
 from drillstring_common.errors import ParameterError
+from drillstring_common.measurement import TORQUE_SUB_JOINT
 from drillstring_sim.observer import BitEstimate, BitSpeedObserver
 
 #: Joint whose velocity is the surface speed (the distributed plant's top joint).
 SPEED_JOINT = "top_drive"
 #: Joint whose effort is the surface torque (a probe at depth 0 of a distributed plant).
-TORQUE_JOINT = "torque_sub"
+TORQUE_JOINT = TORQUE_SUB_JOINT
 #: A stamp this far (s) before the last one restarts the observer instead of being rejected.
 RESTART_S = 1.0
 

@@ -1,7 +1,7 @@
 """The plant node's logic without a transport: inputs, watchdog, counters, lockstep and pacing.
 
-:class:`PlantNodeCore` wraps a :class:`~drillstring_sim.plant.Plant` on an
-integer-nanosecond node time. The node adapter (:mod:`drillstring_sim.nodes.plant`) feeds it
+:class:`PlantNodeCore` wraps a plant (either string model, through
+:func:`drillstring_sim.plant_models.make_plant`) on an integer-nanosecond node time. The node adapter (:mod:`drillstring_sim.nodes.plant`) feeds it
 decoded messages and asks it for samples and diagnostics; everything here takes time as
 an argument (the core's own node time), so it is unit-tested without DDS.
 
@@ -28,8 +28,7 @@ from drillstring_common.errors import ParameterError
 from drillstring_common.ros.clock import PacedClock
 from drillstring_common.ros.latency import LatencyHistogram
 from drillstring_common.timebase import ns_to_s, s_to_ns
-from drillstring_sim.plant import Plant, PlantSample
-from drillstring_sim.plant_config import PlantConfig
+from drillstring_sim.plant_models import PlantModel, PlantSample, PlantSettings, make_plant
 
 #: DiagnosticStatus levels (diagnostic_msgs), repeated here so the core needs no msgs import.
 OK, WARN, ERROR = 0, 1, 2
@@ -80,7 +79,7 @@ class PlantNodeCore:
 
     Parameters
     ----------
-    cfg : PlantConfig
+    cfg : PlantConfig or DistributedPlantConfig
     node_name : str
         Used in the diagnostics status name (``"<node_name>: plant"``).
 
@@ -94,10 +93,10 @@ class PlantNodeCore:
         ``(logging level, message)`` produced since the adapter last drained it.
     """
 
-    def __init__(self, cfg: PlantConfig, *, node_name: str = "drillstring_plant") -> None:
+    def __init__(self, cfg: PlantSettings, *, node_name: str = "drillstring_plant") -> None:
         self.cfg = cfg
         self.node_name = node_name
-        self.plant = Plant(cfg)
+        self.plant: PlantModel = make_plant(cfg)
         self.period_ns = s_to_ns(cfg.publish_period)
         self.step_ns = s_to_ns(cfg.physics_step)
         self.timeout_ns = s_to_ns(cfg.watchdog_timeout)
@@ -110,7 +109,7 @@ class PlantNodeCore:
         self.logs: list[tuple[int, str]] = []
         self._incident = {"torque": 0, "wob": 0}  # rejections in the current incident
 
-    def retune(self, cfg: PlantConfig) -> None:
+    def retune(self, cfg: PlantSettings) -> None:
         """Take the settings of ``cfg`` that may change while running (watchdog timeout, safe
         torque, command limit); the chain and the integration stay as they started."""
         self.cfg = cfg
@@ -225,7 +224,7 @@ class PlantNodeCore:
     def diagnostics(self, extra: dict[str, str] | None = None) -> Diagnostics:
         """The current status: level WARN while the watchdog has tripped."""
         s = self.plant
-        mode = "stick" if s.stepper.mode == 0 else "slip"
+        mode = "stick" if s.mode == 0 else "slip"
         c = self.counts
         values = [
             ("mode", mode),

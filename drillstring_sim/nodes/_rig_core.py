@@ -1,6 +1,6 @@
 """The launcher's logic without processes or a transport.
 
-- :func:`controller_params` (and :func:`~drillstring_sim.plant_config.plant_params`): a
+- :func:`controller_params` (and :func:`~drillstring_sim.plant_models.plant_params`): a
   scenario's controller and plant as ROS 2 parameters, written to one params file for both
   nodes;
 - :class:`EventSchedule`: the scenario's WOB steps and controller switch, due per sample;

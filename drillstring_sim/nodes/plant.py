@@ -2,7 +2,8 @@
 
 Publishes (under the namespace, ``/drillstring`` by default) ``joint_states``
 (sensor_msgs/JointState: rad, rad/s, effort[0] = drive torque held now, effort[-1] = rock-bit
-torque, N·m), ``table_velocity`` and ``bit_velocity`` (std_msgs/Float64, rad/s) every
+torque, N·m; a distributed string's probes carry the pipe torque there, so a probe at 0 m
+is the torque sub), ``table_velocity`` and ``bit_velocity`` (std_msgs/Float64, rad/s) every
 publish period, stamped at exact multiples of the period in node time (0 at start), and
 ``/diagnostics``. Subscribes ``table_torque`` (held between commands) and ``wob`` (latched).
 
@@ -12,7 +13,9 @@ command computed from it and for ``--lockstep-peers`` acks on ``lockstep/ack``, 
 advances; deterministic).
 
 Parameters come from ``--ros-args --params-file FILE -p name:=value`` (node key
-``drillstring_plant``); ``-r __ns:=/ns`` and ``-r __node:=name`` rename.
+``drillstring_plant``); ``-r __ns:=/ns`` and ``-r __node:=name`` rename. ``string_model``
+selects the string: ``lumped`` (default, the paper's 4-disk chain, config/paper.yaml) or
+``distributed`` (a well preset, config/wells/*.yaml).
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from drillstring_common.ros.realtime import add_realtime_arguments
 from drillstring_common.ros.ros_args import parse_ros_args
 from drillstring_common.ros.topics import PLANT_NODE
 from drillstring_common.timebase import s_to_ns
-from drillstring_sim.joint_states import efforts, joint_state
+from drillstring_sim.joint_states import joint_state
 from drillstring_sim.nodes._diagnostics import diagnostic_array
 from drillstring_sim.nodes._plant_node_core import (
     LockstepGate,
@@ -45,9 +48,9 @@ from drillstring_sim.nodes._plant_node_core import (
     run_lockstep,
     run_paced,
 )
-from drillstring_sim.plant_config import (
-    PlantConfig,
-    plant_config_from_params,
+from drillstring_sim.plant_models import (
+    PlantSettings,
+    plant_config_for,
     plant_parameter_specs,
 )
 
@@ -98,7 +101,7 @@ class PlantNode:
         self.transport = node.transport
         self.lockstep = args.time_mode == "lockstep"
         self.peers = args.lockstep_peers
-        self.names = core.cfg.chain.disk_names
+        self.names = core.plant.joint_names
         pub = node.create_publisher
         self.pub_js = pub(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
                           topics.JOINT_STATES.qos)
@@ -159,10 +162,8 @@ class PlantNode:
         s = core.sample()
         if self.pub_clock is not None:  # first, so a recorder's clock reads t_k for sample k
             self.pub_clock.publish(m.Clock(clock=m.stamp_from_ns(t_ns)))
-        n = len(self.names)
         self.awaiting = time.perf_counter()
-        self.pub_js.publish(joint_state(t_ns, self.names, s.position, s.velocity,
-                                        efforts(s.drive_torque, s.bit_torque, n)))
+        self.pub_js.publish(joint_state(t_ns, self.names, s.position, s.velocity, s.effort))
         self.pub_tv.publish(m.Float64(data=float(s.velocity[0])))
         self.pub_bv.publish(m.Float64(data=float(s.velocity[-1])))
         if t_ns >= self._next_diag:
@@ -249,7 +250,7 @@ def _own(values: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in values.items() if k != "use_sim_time"}
 
 
-def _check_args(args: argparse.Namespace, cfg: PlantConfig) -> PlantConfig:
+def _check_args(args: argparse.Namespace, cfg: PlantSettings) -> PlantSettings:
     """The run options against the plant's configuration (start-up errors)."""
     period_ns, step_ns = s_to_ns(cfg.publish_period), s_to_ns(cfg.physics_step)
     if period_ns % step_ns:
@@ -286,20 +287,25 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
         where = f"node {node.fully_qualified_name}"
         cores: list[PlantNodeCore] = []
 
-        def retune(cfg: PlantConfig, changed: dict[str, Any]) -> None:
+        def retune(cfg: PlantSettings, changed: dict[str, Any]) -> None:
             cores[0].retune(cfg)
             log.info("parameters set: %s", ", ".join(f"{k} = {v!r}" for k, v in changed.items()))
 
-        live = LiveConfig(lambda v: plant_config_from_params(_own(v), where=where), retune)
+        # the string model, and so the parameter names, come from the overrides themselves
+        given = {name: o.value for name, (_key, o)
+                 in ra.overrides.matching(node.fully_qualified_name).items()}
+        specs = startup(lambda: plant_parameter_specs(_own(given), where=where))
+        live = LiveConfig(lambda v: plant_config_for(_own(v), where=where), retune)
         values = startup(lambda: node.declare_parameters(
-            plant_parameter_specs(), on_set=live.on_set, on_change=live.on_change))
+            specs, on_set=live.on_set, on_change=live.on_change))
         cfg = startup(lambda: _check_args(args, live.start(values)))
         cores.append(PlantNodeCore(cfg, node_name=node.name))
         plant = PlantNode(cores[0], node, args, stopper, log)
-        log.info("%s: %s mode%s, physics step %g s, publish period %g s, backend %s",
-                 node.fully_qualified_name, args.time_mode,
-                 ", busy-waiting" if args.busy_wait else "", cfg.physics_step,
-                 cfg.publish_period, node.transport.backend)
+        log.info("%s: %s mode%s, %s string (%s), physics step %g s, publish period %g s, "
+                 "backend %s", node.fully_qualified_name, args.time_mode,
+                 ", busy-waiting" if args.busy_wait else "", values.get("string_model"),
+                 ", ".join(plant.names), cfg.physics_step, cfg.publish_period,
+                 node.transport.backend)
         plant.run()
         if args.stats:
             with open(args.stats, "w", encoding="utf-8") as f:

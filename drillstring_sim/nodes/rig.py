@@ -17,7 +17,9 @@ number.
 With no arguments: the paper's Fig. 3 scenario in lockstep, writing ``out/fig3_pd.mcap``
 and ``out/fig3_pd.png`` and printing the metrics summary.
 
-SCENARIO is a scenario YAML file or a preset name (fig2_open_loop, fig3_pd, fig5_wob_steps).
+SCENARIO is a scenario YAML file or a preset name (fig2_open_loop, fig3_pd, fig5_wob_steps);
+a scenario whose params_file is a well preset (config/wells/*.yaml) runs the distributed
+string (sampled control).
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ from drillstring_sim.nodes._rig_core import (
     write_params_file,
 )
 from drillstring_sim.nodes._rig_procs import Procs
-from drillstring_sim.plant_config import plant_params
+from drillstring_sim.plant_models import plant_params
 from drillstring_sim.scenario import Scenario, load_scenario
 
 PROG = "drillstring-rig"

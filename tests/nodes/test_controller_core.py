@@ -29,7 +29,8 @@ def test_pd_law_worked_by_hand_and_the_enable_switch():
     assert out.as_array() == [0.01, 6.0, 4.0, 2.0, 1200.0, 1.0]
     c.on_enable(False)
     assert c.step(0.02, M).command == 3450.0
-    assert c.counts == {"measurements": 3, "rejected_measurements": 0, "enable_messages": 2}
+    assert c.counts == {"measurements": 3, "rejected_measurements": 0, "enable_messages": 2,
+                        "estimates": 0, "rejected_estimates": 0}
     assert len(STATE_FIELDS) == len(out.as_array())
 
 

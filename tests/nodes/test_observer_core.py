@@ -30,10 +30,10 @@ WOB, CELL_TIME = 60e3, 4e-3
 
 
 def torque_sub_well():
-    """Well B on the coarse grid with a probe at 0 m named ``torque_sub``."""
+    """Well B (its probe at 0 m is named ``torque_sub``) on the coarse grid."""
     cfg = load_well(WELL)
-    string = replace(cfg.string, probes=(("torque_sub", 0.0), *cfg.string.probes))
-    return replace(cfg, string=string, cell_time=CELL_TIME)
+    assert ("torque_sub", 0.0) in cfg.string.probes
+    return replace(cfg, cell_time=CELL_TIME)
 
 
 def plant_samples(n: int) -> list:
