@@ -50,6 +50,10 @@ class SimResult:
         Torque the drive was applying just before ``t`` (``joint_states`` effort of the
         table). Equals ``table_torque`` under continuous control; under sampled control
         it is the previous sample's command. None: same as ``table_torque``.
+    effort : (n, N) float array or None, N·m
+        ``joint_states`` effort of every joint (a distributed string's probes carry the pipe
+        torque there). None: the drive torque on the first joint, the rock-bit torque on the
+        last, 0 between (:meth:`joint_efforts`).
     """
 
     t: np.ndarray
@@ -63,6 +67,7 @@ class SimResult:
     vd: float | None = None
     meta: dict = field(default_factory=dict)
     drive_torque: np.ndarray | None = None
+    effort: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         check_result(self)
@@ -76,6 +81,16 @@ class SimResult:
     def bit_speed(self) -> np.ndarray:
         """Bit angular velocity, rad/s."""
         return self.velocity[:, -1]
+
+    def joint_efforts(self) -> np.ndarray:
+        """The ``joint_states`` effort of every sample, ``(n, N)`` N·m: :attr:`effort`, or
+        built from the drive and rock torques when it is None."""
+        if self.effort is not None:
+            return np.asarray(self.effort, dtype=float)
+        from drillstring_sim.joint_states import efforts_array
+
+        drive = self.table_torque if self.drive_torque is None else self.drive_torque
+        return efforts_array(drive, self.bit_torque, len(self.disk_names))
 
     @property
     def twist(self) -> np.ndarray:
@@ -127,5 +142,8 @@ def check_result(r: SimResult) -> None:
         a = np.asarray(value)
         if a.shape != (n,):
             raise ParameterError(f"r.{name} must have shape ({n},) like r.t, got {a.shape}")
+    if r.effort is not None and np.shape(r.effort) != vel.shape:
+        raise ParameterError(f"r.effort must have shape {vel.shape} like r.velocity, got "
+                             f"{np.shape(r.effort)}")
     if not np.all(np.isfinite(vel)):
         raise ParameterError("r.velocity contains non-finite values")

@@ -78,6 +78,7 @@ class _Record:
         self.wob = np.empty(n)
         self.mode = np.empty(n, dtype=np.int8)
         self.tb = np.empty(n)
+        self.effort: np.ndarray | None = None  # joint_states effort (sampled runs)
 
     def point(self, k: int, x: Sequence[float], mode: int, wob: float, cmd: float,
               drive: float) -> None:
@@ -155,21 +156,24 @@ def _run_sampled(sc: Scenario, plant: PlantModel, rec: _Record, pts: list[int], 
     ctrl = sc.controller.build()  # fresh: no state from another run
     wob_steps = {s_to_ns(t): w for t, w in sc.wob_schedule}
     held = plant.torque
+    rec.effort = np.empty((len(rec.tb), len(plant.joint_names)))
     for i, a in enumerate(pts):
         t = ns_to_s(a)
         if a in wob_steps:
             plant.set_wob(wob_steps[a])
         before = held
+        # the sample the plant node publishes, before the command computed from it: a
+        # lockstep rig matches it float for float
+        s = plant.sample() if a % pub_ns == 0 else None
         if a % ctrl_ns == 0:
             # what the controller node reads from joint_states (torque sub included)
             held = ctrl.update(t, sc.control_period, plant.measurement())
             plant.set_torque(held)
-        if a % pub_ns == 0:
-            # the sample the plant node publishes: a lockstep rig matches it float for float
-            s = plant.sample()
+        if s is not None:
             k = a // pub_ns
             rec.point(k, (*s.position, *s.velocity), s.mode, s.wob, held, before)
             rec.tb[k] = s.bit_torque
+            rec.effort[k] = s.effort
         if i + 1 < len(pts):
             plant.advance(ns_to_s(pts[i + 1]))
 
@@ -229,4 +233,5 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
             **counters,
         },
         drive_torque=rec.drive,
+        effort=rec.effort,
     )

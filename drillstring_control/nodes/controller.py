@@ -3,7 +3,8 @@
 Subscribes ``joint_states`` (sensor_msgs/JointState), ``controller/enable`` (std_msgs/Bool,
 latched) and, with ``sensor.bit_speed_source`` = estimate, ``bit_velocity_estimate``
 (std_msgs/Float64, rad/s, drillstring-observer's: the law then reads no bit joint; each
-measurement waits up to 0.2 s for the estimate computed from it, else takes the last one);
+measurement waits up to ``--estimate-wait`` s for the estimate computed from it, else takes
+the last one);
 publishes ``table_torque`` (std_msgs/Float64, N·m) once per joint_states message,
 and ``controller/state`` (std_msgs/Float64MultiArray; its layout's dimension label lists the
 entries: stamp s, reference rad/s, feedback rad/s, error rad/s, command N·m, enabled 0/1).
@@ -35,6 +36,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from drillstring_common.cli import Stopper, run_node, startup
+from drillstring_common.errors import StartupError
 from drillstring_common.ros import topics
 from drillstring_common.ros.node_main import ros_node
 from drillstring_common.ros.parameters import LiveConfig, ParameterSpec
@@ -52,8 +54,8 @@ from drillstring_control.nodes._controller_core import (
 PROG = "drillstring-controller"
 #: Longest wait for the plant's table_torque subscription before the first command (s).
 FIRST_MATCH_TIMEOUT_S = 5.0
-#: Estimate source: longest wall time a measurement waits for the estimate computed from it
-#: before the last estimate is used (s). The observer answers in well under 1 ms.
+#: Estimate source: default longest wall time a measurement waits for the estimate computed
+#: from it before the last estimate is used (s). The observer answers in well under 1 ms.
 ESTIMATE_WAIT_S = 0.2
 
 
@@ -65,6 +67,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", metavar="NAME", choices=tuple(registry.LAWS),
                    help="control law (overrides the controller parameter): "
                    + ", ".join(registry.LAWS))
+    p.add_argument("--estimate-wait", type=float, default=ESTIMATE_WAIT_S, metavar="S",
+                   help="sensor.bit_speed_source = estimate: longest wall time a measurement "
+                   f"waits for its bit_velocity_estimate (default {ESTIMATE_WAIT_S:g} s)")
     add_realtime_arguments(p, busy_wait_help=(
         "poll for measurements instead of sleeping on them, so no wake-up of this process "
         "sits between a measurement and its command (costs a whole CPU)"))
@@ -74,9 +79,11 @@ def build_parser() -> argparse.ArgumentParser:
 class ControllerNode:
     """Wires a :class:`ControllerCore` to a transport node."""
 
-    def __init__(self, core: ControllerCore, node: Any, log: logging.Logger) -> None:
+    def __init__(self, core: ControllerCore, node: Any, log: logging.Logger,
+                 estimate_wait: float = ESTIMATE_WAIT_S) -> None:
         from drillstring_common.ros import msgs
 
+        self.estimate_wait = estimate_wait
         self.msgs, self.core, self.node, self.log = msgs, core, node, log
         self.transport = node.transport
         self.pending_enable: list[bool] = []
@@ -122,7 +129,7 @@ class ControllerNode:
             arrived, js = self.pending_js[0]
             if self.core.uses_estimate:
                 if not self.pending_est:  # the estimate computed from this sample is due
-                    if time.monotonic() - arrived < ESTIMATE_WAIT_S:
+                    if time.monotonic() - arrived < self.estimate_wait:
                         break
                     self.stale_estimates += 1
                 for v in self.pending_est:  # the newest valid one counts
@@ -187,6 +194,9 @@ def controller_parameter_specs() -> list[ParameterSpec]:
 def _body(argv: Sequence[str], stopper: Stopper) -> int:
     ra = startup(lambda: parse_ros_args(argv))
     args = build_parser().parse_args(ra.rest)
+    if not args.estimate_wait >= 0:
+        raise StartupError(f"--estimate-wait {args.estimate_wait!r}: must be a number of "
+                           "seconds >= 0")
     if args.controller:  # shorthand for the (read-only) parameter, as the last -p
         ra = startup(lambda: parse_ros_args(
             [*argv, "--ros-args", "-p", f"controller:={args.controller}"]))
@@ -205,14 +215,14 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
         ctrl, coupling = startup(lambda: live.start(values))
         source = startup(lambda: _bit_speed_source(values, where))
         cores.append(ControllerCore(ctrl, coupling, bit_speed_source=source))
-        cn = ControllerNode(cores[0], node, log)
+        cn = ControllerNode(cores[0], node, log, args.estimate_wait)
         log.info("%s: %r, bit speed %s, backend %s", node.fully_qualified_name, ctrl, source,
                  node.transport.backend)
         cn.spin(stopper, busy_wait=args.busy_wait)
         log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))
         if cn.stale_estimates:
             log.warning("%d measurement(s) used a stale estimate (none within %g s)",
-                        cn.stale_estimates, ESTIMATE_WAIT_S)
+                        cn.stale_estimates, args.estimate_wait)
     return 0
 
 

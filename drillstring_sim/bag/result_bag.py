@@ -37,7 +37,7 @@ from drillstring_common.ros.topics import (
 from drillstring_common.timebase import s_to_ns, s_to_ns_array
 from drillstring_sim.bag.block_writer import BagBlockWriter
 from drillstring_sim.bag.writer import BagWriter
-from drillstring_sim.joint_states import efforts, efforts_array, joint_state
+from drillstring_sim.joint_states import joint_state
 from drillstring_sim.result import SimResult
 
 #: Samples encoded and framed per block: bounds the extra memory of a bag write (a few MB at
@@ -60,8 +60,7 @@ def write_result_bag(
     """
     if isinstance(block_rows, bool) or not isinstance(block_rows, int) or block_rows < 1:
         raise ParameterError(f"block_rows {block_rows!r}: must be an integer >= 1")
-    drive = result.table_torque if result.drive_torque is None else result.drive_torque
-    n = len(result.disk_names)
+    effort = result.joint_efforts()
     topics = {spec: spec.resolve(namespace) for spec in PLANT_OUTPUTS}
     layout = codec.JointStateLayout(result.disk_names)
     t = np.asarray(result.t, dtype=float)
@@ -75,8 +74,7 @@ def write_result_bag(
             vel = np.asarray(result.velocity[a:b], dtype=float)
             rows = {
                 topics[JOINT_STATES]: layout.encode(
-                    t_ns, result.position[a:b], vel,
-                    efforts_array(drive[a:b], result.bit_torque[a:b], n)),
+                    t_ns, result.position[a:b], vel, effort[a:b]),
                 topics[TABLE_VELOCITY]: codec.encode_float64_array(vel[:, 0]),
                 topics[BIT_VELOCITY]: codec.encode_float64_array(vel[:, -1]),
                 topics[TABLE_TORQUE]: codec.encode_float64_array(result.table_torque[a:b]),
@@ -114,8 +112,7 @@ def write_result_bag_per_message(
     The reference the block path is tested against (and timed against in
     ``benchmarks/bench_bag.py``); ``writer_options`` go to :class:`BagWriter`.
     """
-    drive = result.table_torque if result.drive_torque is None else result.drive_torque
-    n = len(result.disk_names)
+    effort = result.joint_efforts()
     topics = {spec: spec.resolve(namespace) for spec in PLANT_OUTPUTS}
     from drillstring_common.ros import msgs
 
@@ -130,8 +127,7 @@ def write_result_bag_per_message(
         for k, tk in enumerate(t_ns):
             pos = result.position[k]
             vel = result.velocity[k]
-            msg = joint_state(tk, result.disk_names, pos, vel,
-                              efforts(drive[k], result.bit_torque[k], n))
+            msg = joint_state(tk, result.disk_names, pos, vel, effort[k])
             bag.write(js, msgs.encode(msg), tk, tk)
             bag.write(tv, msgs.encode(f64(data=float(vel[0]))), tk, tk)
             bag.write(bv, msgs.encode(f64(data=float(vel[-1]))), tk, tk)
