@@ -137,6 +137,7 @@ class ControllerCore:
         self.estimate: float | None = None
         self._bit_angle: float | None = None  # integral of the estimate, rad
         self._t_angle: float | None = None    # its time, s
+        self._speed_used = 0.0                # the estimate used at that time, rad/s
         self.ctrl = controller
         #: (k, c) of the surface torque sub's section, for measurement_from_joint_state.
         self.coupling = coupling
@@ -211,10 +212,10 @@ class ControllerCore:
             raise ParameterError("no bit_velocity_estimate yet (sensor.bit_speed_source = "
                                  "estimate)")
         if self._bit_angle is None or self._t_angle is None or t < self._t_angle:
-            self._bit_angle, self._t_angle = float(m.table_angle), t  # untwisted at the start
-        else:
-            self._bit_angle += (t - self._t_angle) * self.estimate
-            self._t_angle = t
+            self._bit_angle = float(m.table_angle)  # untwisted at the start (or a restart)
+        else:  # the speed used last held over the interval since (causal, as a sampled run)
+            self._bit_angle += (t - self._t_angle) * self._speed_used
+        self._t_angle, self._speed_used = t, self.estimate
         return m._replace(bit_speed=self.estimate, bit_angle=self._bit_angle)
 
     def _active(self, t: float) -> bool:

@@ -108,3 +108,58 @@ def test_stateful_laws_in_the_node_core_reproduce_the_offline_commands(law):
     ]
     assert got == list(r.table_torque)
     assert len(set(got)) > 10  # a live law, not a constant
+
+
+# --- the torque sub and the bit-speed estimate -----------------------------------------------
+
+NAMES = ("top_drive", "torque_sub", "pipe_1000m", "bit")
+
+
+def test_the_torque_sub_joint_gives_the_surface_torque():
+    pos, vel, eff = [1.0, 0.9, 0.5, 0.2], [5.0, 5.1, 5.2, 4.0], [9000.0, 8123.5, 7000.0, 2.0]
+    # the joint's effort wins over the coupling model: (700, 150) would give 70 + 15 N·m here
+    m = measurement_from_joint_state(pos, vel, (700.0, 150.0), names=NAMES, effort=eff)
+    assert m.surface_torque == 8123.5 and (m.table_speed, m.bit_speed) == (5.0, 4.0)
+    # without one: the 4-disk chain's model, k (φ0 − φ1) + c (ω0 − ω1)
+    m = measurement_from_joint_state(pos, vel, (700.0, 150.0), names=("a", "b", "c", "d"),
+                                     effort=eff)
+    assert m.surface_torque == pytest.approx(700.0 * 0.1 + 150.0 * -0.1)
+    with pytest.raises(ValueError, match="non-finite surface torque"):
+        measurement_from_joint_state(pos, vel, names=NAMES, effort=[0.0, math.nan, 0.0, 0.0])
+    with pytest.raises(ValueError, match="1 efforts: none for joint 'torque_sub'"):
+        measurement_from_joint_state(pos, vel, names=NAMES, effort=[0.0])
+
+
+def test_the_estimate_replaces_the_bit_speed_and_its_integral_the_bit_angle():
+    # u = k1 (φt − φb) + k2 (vd − ωt) + k3 (vd − ωb), vd = 6, k = (100, 300, 200)
+    c = ControllerCore(PDController(PDGains(100, 300, 200), vd=6.0, u0=0.0, t_on=0.0),
+                       bit_speed_source="estimate")
+    m0 = Measurement(table_angle=2.0, bit_angle=-99.0, table_speed=5.0, bit_speed=-99.0)
+    with pytest.raises(ValueError, match="no bit_velocity_estimate yet"):
+        c.with_estimate(0.0, m0)
+    assert not c.on_estimate(math.nan) and not c.on_estimate(True)
+    assert c.on_estimate(3.0)
+    # t = 0: bit angle = table angle (untwisted), bit speed 3: 0 + 300·1 + 200·3 = 900
+    assert c.step(0.0, c.with_estimate(0.0, m0)).command == 900.0
+    # t = 0.5 s: bit angle 2 + 0.5·3 = 3.5; table angle 4.5: twist 1; estimate now 4:
+    # 100·1 + 300·1 + 200·2 = 800
+    assert c.on_estimate(4.0)
+    m1 = m0._replace(table_angle=4.5)
+    out = c.step(0.5, c.with_estimate(0.5, m1))
+    assert out.command == 800.0 and out.feedback == 4.0
+    assert c.counts["estimates"] == 2 and c.counts["rejected_estimates"] == 2
+    with pytest.raises(ValueError, match="bit_speed_source = 'bit'"):
+        ControllerCore(PDController(), bit_speed_source="bit")
+
+
+def test_bit_speed_source_is_a_checked_controller_parameter():
+    from drillstring_common.errors import ConfigError
+    from drillstring_control import registry
+
+    assert registry.bit_speed_source({}) == "measured"
+    assert registry.DEFAULTS["sensor.bit_speed_source"] == "measured"
+    spec = registry.ControllerSpec.from_params({"sensor.bit_speed_source": "estimate"})
+    assert spec.values()["sensor.bit_speed_source"] == "estimate"
+    with pytest.raises(ConfigError, match="sensor.bit_speed_source = 'guess': must be one of "
+                       "measured, estimate"):
+        registry.ControllerSpec.from_params({"sensor.bit_speed_source": "guess"})
