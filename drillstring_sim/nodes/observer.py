@@ -9,7 +9,7 @@ is fed the top-drive speed (velocity of the joint ``--speed-joint``, default ``t
 the surface torque (effort of the joint ``--torque-joint``, default ``torque_sub``: a
 distributed plant's probe at depth 0), never the bit's joint. The observer's time is the
 joint_states header stamp, so a live run and a replayed bag give the same estimates. Until a
-``wob`` message arrives it uses the preset's ``wob``.
+``wob`` message arrives it uses ``--wob`` (default: the preset's ``wob``).
 
 Bad samples (missing joints, non-finite values, a stamp that goes back) are rejected, counted
 and logged once per incident; a stamp more than 1 s back restarts the observer (a looping
@@ -49,6 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"joint whose velocity is the surface speed (default {SPEED_JOINT})")
     p.add_argument("--torque-joint", default=TORQUE_JOINT, metavar="NAME",
                    help=f"joint whose effort is the surface torque (default {TORQUE_JOINT})")
+    p.add_argument("--wob", type=float, metavar="N",
+                   help="weight on bit until a wob message arrives (default: the preset's)")
     p.add_argument("--namespace", help=f"rig namespace (default {topics.DEFAULT_NAMESPACE}; "
                    "or --ros-args -r __ns:=/NS)")
     p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
@@ -101,7 +103,7 @@ class ObserverNode:
 def _core(args: argparse.Namespace) -> ObserverCore:
     cfg = load_well(args.well)
     obs = BitSpeedObserver(cfg.string, cell_time=args.cell_time, physics_step=cfg.physics_step,
-                           wob=cfg.wob)
+                           wob=cfg.wob if args.wob is None else args.wob)
     return ObserverCore(obs, speed_joint=args.speed_joint, torque_joint=args.torque_joint)
 
 
