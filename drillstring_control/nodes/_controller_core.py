@@ -104,6 +104,52 @@ def measurement_from_joint_state(position: Sequence[float], velocity: Sequence[f
     return m
 
 
+class EstimatePairing:
+    """Estimate source: each measurement waits for the estimate computed from it.
+
+    The observer answers every ``joint_states`` sample with one ``bit_velocity_estimate``,
+    which has no stamp; a measurement is therefore used once an estimate has arrived after
+    it (in lockstep exactly its own), or once it has waited ``wait_s`` (then with the last
+    estimate: counted in :attr:`stale`). Time (monotonic s) is an argument, so the rule is
+    tested without a transport.
+
+    Parameters
+    ----------
+    wait_s : float, s
+        Longest wait of a measurement for its estimate (>= 0).
+    """
+
+    def __init__(self, wait_s: float) -> None:
+        if isinstance(wait_s, bool) or not isinstance(wait_s, (int, float)) or not wait_s >= 0:
+            raise ParameterError(f"estimate wait {wait_s!r}: must be a number of seconds >= 0")
+        self.wait_s = float(wait_s)
+        self.measurements: list[tuple[float, object]] = []
+        self.estimates: list[object] = []
+        self.stale = 0
+
+    def on_measurement(self, now: float, item: object) -> None:
+        self.measurements.append((now, item))
+
+    def on_estimate(self, value: object) -> None:
+        self.estimates.append(value)
+
+    def ready(self, now: float) -> list[tuple[object, list[object]]]:
+        """The measurements to use now, oldest first, each with the estimates that arrived
+        for it (hand them to :meth:`ControllerCore.on_estimate` in order before its step;
+        empty for one whose wait ran out)."""
+        out: list[tuple[object, list[object]]] = []
+        while self.measurements:
+            arrived, item = self.measurements[0]
+            if not self.estimates:
+                if now - arrived < self.wait_s:
+                    break
+                self.stale += 1
+            self.measurements.pop(0)
+            out.append((item, self.estimates))
+            self.estimates = []
+        return out
+
+
 class ControllerCore:
     """A controller with the enable switch, evaluated once per measurement.
 

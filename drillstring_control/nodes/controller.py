@@ -4,7 +4,7 @@ Subscribes ``joint_states`` (sensor_msgs/JointState), ``controller/enable`` (std
 latched) and, with ``sensor.bit_speed_source`` = estimate, ``bit_velocity_estimate``
 (std_msgs/Float64, rad/s, drillstring-observer's: the law then reads no bit joint; each
 measurement waits up to ``--estimate-wait`` s for the estimate computed from it, else takes
-the last one);
+the last one: :class:`~drillstring_control.nodes._controller_core.EstimatePairing`);
 publishes ``table_torque`` (std_msgs/Float64, N·m) once per joint_states message,
 and ``controller/state`` (std_msgs/Float64MultiArray; its layout's dimension label lists the
 entries: stamp s, reference rad/s, feedback rad/s, error rad/s, command N·m, enabled 0/1).
@@ -36,7 +36,6 @@ from collections.abc import Sequence
 from typing import Any
 
 from drillstring_common.cli import Stopper, run_node, startup
-from drillstring_common.errors import StartupError
 from drillstring_common.ros import topics
 from drillstring_common.ros.node_main import ros_node
 from drillstring_common.ros.parameters import LiveConfig, ParameterSpec
@@ -48,6 +47,7 @@ from drillstring_control.nodes._controller_core import (
     STATE_FIELDS,
     ControllerCore,
     ControlOutput,
+    EstimatePairing,
     measurement_from_joint_state,
 )
 
@@ -80,29 +80,29 @@ class ControllerNode:
     """Wires a :class:`ControllerCore` to a transport node."""
 
     def __init__(self, core: ControllerCore, node: Any, log: logging.Logger,
-                 estimate_wait: float = ESTIMATE_WAIT_S) -> None:
+                 pairing: EstimatePairing | None = None) -> None:
         from drillstring_common.ros import msgs
 
-        self.estimate_wait = estimate_wait
         self.msgs, self.core, self.node, self.log = msgs, core, node, log
         self.transport = node.transport
         self.pending_enable: list[bool] = []
-        self.pending_js: list[tuple[float, Any]] = []  # (monotonic arrival, message)
-        self.pending_est: list[float] = []
-        self.stale_estimates = 0
+        self.pending_js: list[Any] = []
+        # estimate source: measurements wait here for their estimates
+        self.pairing = pairing if core.uses_estimate else None
+        if core.uses_estimate and pairing is None:
+            self.pairing = EstimatePairing(ESTIMATE_WAIT_S)
         self.first = True
         sub = node.create_subscription
         # latched by the rig, or volatile from `ros2 topic pub`: both switch the law
         self.sub_enable = node.create_setpoint_subscription(
             topics.CONTROLLER_ENABLE.name, topics.CONTROLLER_ENABLE.type_name, self._on_enable)
         self.sub_js = sub(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
-                          topics.JOINT_STATES.qos,
-                          lambda m: self.pending_js.append((time.monotonic(), m)))
+                          topics.JOINT_STATES.qos, self._on_joint_states)
         self.sub_est = None
-        if core.uses_estimate:
+        if self.pairing is not None:
             spec = topics.BIT_VELOCITY_ESTIMATE
             self.sub_est = sub(spec.name, spec.type_name, spec.qos,
-                               lambda m: self.pending_est.append(m.data))
+                               lambda m: self.pairing.on_estimate(m.data))
         self.pub_cmd = node.create_publisher(topics.TABLE_TORQUE.name,
                                              topics.TABLE_TORQUE.type_name,
                                              topics.TABLE_TORQUE.qos)
@@ -117,6 +117,17 @@ class ControllerNode:
                 data_offset=0,
             )
 
+    def _on_joint_states(self, msg: Any) -> None:
+        if self.pairing is None:
+            self.pending_js.append(msg)
+        else:
+            self.pairing.on_measurement(time.monotonic(), msg)
+
+    @property
+    def waiting(self) -> bool:
+        """Measurements are queued (for the next dispatch, or for their estimates)."""
+        return bool(self.pending_js or (self.pairing and self.pairing.measurements))
+
     def _on_enable(self, msg: Any) -> None:
         self.pending_enable.append(bool(msg.data))
 
@@ -125,17 +136,14 @@ class ControllerNode:
         for flag in self.pending_enable:
             self.core.on_enable(flag)
         self.pending_enable.clear()
-        while self.pending_js:
-            arrived, js = self.pending_js[0]
-            if self.core.uses_estimate:
-                if not self.pending_est:  # the estimate computed from this sample is due
-                    if time.monotonic() - arrived < self.estimate_wait:
-                        break
-                    self.stale_estimates += 1
-                for v in self.pending_est:  # the newest valid one counts
-                    self.core.on_estimate(v)
-                self.pending_est.clear()
-            self.pending_js.pop(0)
+        if self.pairing is None:
+            batch = [(js, ()) for js in self.pending_js]
+            self.pending_js.clear()
+        else:
+            batch = self.pairing.ready(time.monotonic())
+        for js, estimates in batch:
+            for v in estimates:  # the newest valid one counts
+                self.core.on_estimate(v)
             t = self.msgs.to_seconds(js.header.stamp)
             try:
                 m = measurement_from_joint_state(js.position, js.velocity, self.core.coupling,
@@ -165,8 +173,8 @@ class ControllerNode:
         timeout = 0.0 if busy_wait else 0.5
         while not stopper.stopped:
             # a measurement waiting for its estimate: wake up to check the wait's end
-            spin(min(timeout, 0.01) if self.pending_js else timeout)
-            if self.pending_js:
+            spin(min(timeout, 0.01) if self.waiting else timeout)
+            if self.waiting:
                 spin(0.0)  # anything that arrived with the measurement, enable included
                 self._process()
             elif self.pending_enable:
@@ -194,9 +202,7 @@ def controller_parameter_specs() -> list[ParameterSpec]:
 def _body(argv: Sequence[str], stopper: Stopper) -> int:
     ra = startup(lambda: parse_ros_args(argv))
     args = build_parser().parse_args(ra.rest)
-    if not args.estimate_wait >= 0:
-        raise StartupError(f"--estimate-wait {args.estimate_wait!r}: must be a number of "
-                           "seconds >= 0")
+    pairing = startup(lambda: EstimatePairing(args.estimate_wait))
     if args.controller:  # shorthand for the (read-only) parameter, as the last -p
         ra = startup(lambda: parse_ros_args(
             [*argv, "--ros-args", "-p", f"controller:={args.controller}"]))
@@ -215,14 +221,14 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
         ctrl, coupling = startup(lambda: live.start(values))
         source = startup(lambda: _bit_speed_source(values, where))
         cores.append(ControllerCore(ctrl, coupling, bit_speed_source=source))
-        cn = ControllerNode(cores[0], node, log, args.estimate_wait)
+        cn = ControllerNode(cores[0], node, log, pairing)
         log.info("%s: %r, bit speed %s, backend %s", node.fully_qualified_name, ctrl, source,
                  node.transport.backend)
         cn.spin(stopper, busy_wait=args.busy_wait)
         log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))
-        if cn.stale_estimates:
+        if cn.pairing is not None and cn.pairing.stale:
             log.warning("%d measurement(s) used a stale estimate (none within %g s)",
-                        cn.stale_estimates, args.estimate_wait)
+                        cn.pairing.stale, args.estimate_wait)
     return 0
 
 

@@ -163,3 +163,25 @@ def test_bit_speed_source_is_a_checked_controller_parameter():
     with pytest.raises(ConfigError, match="sensor.bit_speed_source = 'guess': must be one of "
                        "measured, estimate"):
         registry.ControllerSpec.from_params({"sensor.bit_speed_source": "guess"})
+
+
+def test_a_measurement_waits_for_its_estimate_up_to_the_wait():
+    from drillstring_control.nodes._controller_core import EstimatePairing
+
+    p = EstimatePairing(0.2)
+    p.on_measurement(10.0, "js0")
+    assert p.ready(10.1) == []                  # its estimate is due: wait
+    p.on_estimate(3.0)
+    assert p.ready(10.1) == [("js0", [3.0])]    # paired
+    p.on_measurement(10.2, "js1")
+    p.on_measurement(10.21, "js2")
+    p.on_estimate(4.0)
+    # one estimate for two measurements: the first takes it, the second waits for its own
+    assert p.ready(10.25) == [("js1", [4.0])]
+    assert p.ready(10.42) == [("js2", [])] and p.stale == 1   # waited 0.21 s: the last one
+    p.on_estimate(5.0)
+    p.on_estimate(6.0)
+    p.on_measurement(11.0, "js3")
+    assert p.ready(11.0) == [("js3", [5.0, 6.0])]   # late estimates: handed over in order
+    with pytest.raises(ValueError, match="estimate wait -1"):
+        EstimatePairing(-1)
