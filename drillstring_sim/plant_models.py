@@ -106,6 +106,9 @@ class StringModel:
     docs : dict
         Parameter name -> description with the unit (names not listed: a section's or a
         probe's, described by their prefix).
+    control_modes : tuple of str
+        The scenario control modes the model runs under, the default first (continuous
+        control needs the 4-disk stepper's interval and affine-law interface).
     """
 
     name: str
@@ -114,17 +117,19 @@ class StringModel:
     from_params: Callable[..., Any]
     to_params: Callable[[Any], dict[str, Any]]
     docs: Mapping[str, Any]
+    control_modes: tuple[str, ...]
 
 
 MODELS: dict[str, StringModel] = {
     "lumped": StringModel("lumped", PlantConfig, Plant,
                           lambda p, *, where="": plant_config_from_params(p, where=where),
-                          lumped_params, {k: d for k, (d, _ro) in PARAMETER_DOCS.items()}),
+                          lumped_params, {k: d for k, (d, _ro) in PARAMETER_DOCS.items()},
+                          ("continuous", "sampled")),
     "distributed": StringModel(
         "distributed", DistributedPlantConfig, DistributedPlantCore,
         lambda p, *, where="": distributed_config_from_params(
             {**p, STRING_MODEL: "distributed"}, where=where),
-        distributed_plant_params, DISTRIBUTED_DOCS),
+        distributed_plant_params, DISTRIBUTED_DOCS, ("sampled",)),
 }
 
 

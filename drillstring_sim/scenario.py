@@ -107,9 +107,10 @@ class Scenario:
             raise ConfigError(
                 f"control_mode = {self.control_mode!r}: must be one of {', '.join(CONTROL_MODES)}"
             )
-        if self.control_mode == "continuous" and model_of(self.plant).name != "lumped":
-            raise ConfigError(f"control_mode = continuous: the {model_of(self.plant).name} "
-                              "string runs under sampled control only")
+        model = model_of(self.plant)
+        if self.control_mode not in model.control_modes:
+            raise ConfigError(f"control_mode = {self.control_mode}: the {model.name} string "
+                              f"runs under {' or '.join(model.control_modes)} control only")
         if self.control_mode == "continuous" and not self.controller.stateless:
             raise ConfigError(
                 f"controller {self.controller.law!r} has internal state: use control_mode sampled"
@@ -195,8 +196,8 @@ def scenario_from_mapping(
     ctrl_p = {**node_values(params, CONTROLLER_FQN), **dict(doc.get("controller") or {})}
     plant = plant_config_for(plant_p, where=f"{where}: plant")
     controller = ControllerSpec.from_params(ctrl_p, where=f"{where}: controller")
-    # the 4-disk chain's default is the paper's continuous law; other strings are sampled
-    default_mode = "continuous" if model_of(plant).name == "lumped" else "sampled"
+    # the 4-disk chain's default is the paper's continuous law; a distributed string's sampled
+    default_mode = model_of(plant).control_modes[0]
     if doc.get("control_mode", default_mode) == "continuous" and "control_period" in doc:
         raise ConfigError(f"{where}: control_period = {doc['control_period']!r} has no effect "
                           "in continuous control mode: set control_mode: sampled, or drop it")
