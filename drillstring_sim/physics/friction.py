@@ -5,6 +5,13 @@ the string applies, up to the static torque ``T_s = μs · WOB · Rb``; once it
 slips the torque is ``μ(|ω|) · WOB · Rb`` against the motion. The laws differ
 only in the slip coefficient ``μ(|ω|)``. Stick and slip are modes of the
 integrator (``drillstring_sim.physics.stepper``), not decided here.
+
+A law is one formula for a single run and for a batch of lanes
+(``drillstring_sim.physics.batched``): ``law(speed, params, xp)`` takes the speed as a
+float with ``xp = math`` (the default, the single run's fast path) or as an array of lanes
+with ``xp = numpy``; ``xp`` supplies the elementary functions (``exp``). numpy's
+vectorised ``exp`` may differ from ``math.exp`` in the last bit (1 ulp) for some
+arguments: the only difference between a lane and a single run of the same point.
 """
 
 from __future__ import annotations
@@ -52,21 +59,36 @@ class FrictionParams:
             )
         object.__setattr__(self, "mu_static", mus)
         object.__setattr__(self, "mu_dynamic", mud)
-        object.__setattr__(self, "stribeck_decay", non_negative("stribeck_decay", self.stribeck_decay))
+        object.__setattr__(self, "stribeck_decay",
+                           non_negative("stribeck_decay", self.stribeck_decay))
         object.__setattr__(self, "stick_band", positive("stick_band", self.stick_band))
 
 
-#: A slip coefficient ``μ(speed, params)`` for speed = |ω_b| >= 0 in rad/s.
-SlipCoefficient = Callable[[float, FrictionParams], float]
+#: A slip coefficient ``μ(speed, params, xp=math)`` for speed = |ω_b| >= 0 in rad/s: a
+#: float (``xp`` = math) or an array of lanes (``xp`` = numpy), see the module docstring.
+SlipCoefficient = Callable[..., float]
 
 
-def karnopp_stribeck(speed: float, p: FrictionParams) -> float:
-    """``μd + (μs − μd) exp(−γ |ω|)``: Stribeck decay from μs at rest to μd."""
-    return p.mu_dynamic + (p.mu_static - p.mu_dynamic) * math.exp(-p.stribeck_decay * speed)
+def karnopp_stribeck(speed: float, p: FrictionParams, xp=math) -> float:
+    """``μd + (μs − μd) exp(−γ |ω|)``: Stribeck decay from μs at rest to μd.
+
+    Parameters
+    ----------
+    speed : float or array, rad/s
+        ``|ω_b|``.
+    p : FrictionParams
+    xp : module
+        ``math`` for a float speed, ``numpy`` for an array.
+    """
+    return p.mu_dynamic + (p.mu_static - p.mu_dynamic) * xp.exp(-p.stribeck_decay * speed)
 
 
-def karnopp_coulomb(speed: float, p: FrictionParams) -> float:
-    """Plain Karnopp/Coulomb: μs to break away, then a constant μd (γ → ∞)."""
+def karnopp_coulomb(speed: float, p: FrictionParams, xp=math) -> float:
+    """Plain Karnopp/Coulomb: μs to break away, then a constant μd (γ → ∞).
+
+    The coefficient does not depend on the speed: for an array of speeds it is the one
+    float, which broadcasts against the lanes.
+    """
     return p.mu_dynamic
 
 
@@ -88,11 +110,10 @@ def get_friction_law(name: str) -> SlipCoefficient:
 
 
 def slip_coefficients(name: str, speed: np.ndarray, p: FrictionParams) -> np.ndarray:
-    """The law ``name`` on an array of speeds ``|ω|`` (rad/s), elementwise."""
+    """The law ``name`` on an array of speeds ``|ω|`` (rad/s), elementwise: a new array of
+    the speeds' shape (the law's own array form, see the module docstring)."""
     speed = np.asarray(speed, dtype=float)
-    if name == "karnopp_stribeck":
-        return p.mu_dynamic + (p.mu_static - p.mu_dynamic) * np.exp(-p.stribeck_decay * speed)
-    if name == "karnopp_coulomb":
-        return np.full(speed.shape, p.mu_dynamic)
-    law = get_friction_law(name)
-    return np.array([law(float(v), p) for v in speed.ravel()]).reshape(speed.shape)
+    mu = get_friction_law(name)(speed, p, np)
+    if isinstance(mu, np.ndarray) and mu.shape == speed.shape:
+        return mu  # computed from the speeds: already a new array
+    return np.full(speed.shape, mu, dtype=float)  # a coefficient that ignores the speed

@@ -9,6 +9,14 @@ mode is explicit integrator state: ``STICK`` (bit held, ω_b = 0) or
 ``SLIP_POS`` / ``SLIP_NEG`` (sliding in the + / − direction).
 
 Everything here is a pure function of its arguments.
+
+Lanes: :func:`rhs`, :func:`reaction_torque`, :func:`event_value` and
+:func:`event_happened` also take many independent runs of one chain at once
+(``drillstring_sim.physics.batched``): the state as 2N components each an (L,) array (a
+(2N, L) array, or a list of 2N arrays), the mode an (L,) array, the inputs floats or (L,)
+arrays. Each lane goes through the same floating-point operations, in the same order, as
+a single run; the friction law's ``exp`` is numpy's there (see
+``drillstring_sim.physics.friction``).
 """
 
 from __future__ import annotations
@@ -81,7 +89,8 @@ def unpack(x: State) -> tuple[list[float], list[float]]:
 
 
 def reaction_torque(x: State, model: DrillStringModel) -> float:
-    """Torque of the string on the bit ``T_r = c_b (ω_r − ω_b) + k_b (φ_r − φ_b)``, N·m."""
+    """Torque of the string on the bit ``T_r = c_b (ω_r − ω_b) + k_b (φ_r − φ_b)``, N·m
+    (one value per lane for lanes, see the module docstring)."""
     n = model.n
     c = model.chain
     return c.stiffness[-1] * (x[n - 2] - x[n - 1]) + c.damping[-1] * (x[2 * n - 2] - x[2 * n - 1])
@@ -134,7 +143,8 @@ def classify_mode(x: State, wob: float, model: DrillStringModel) -> int:
     return SLIP_POS if tr > 0.0 else SLIP_NEG
 
 
-def rhs(t: float, x: State, u: float, wob: float, mode: int, model: DrillStringModel) -> list[float]:
+def rhs(t: float, x: State, u: float, wob: float, mode: int,
+        model: DrillStringModel) -> list[float]:
     """Time derivative of the state, ``dx/dt``.
 
     Parameters
@@ -142,39 +152,74 @@ def rhs(t: float, x: State, u: float, wob: float, mode: int, model: DrillStringM
     t : float, s
         Time (the chain is time-invariant; kept for the ``f(t, x, ...)`` signature).
     x : sequence of float
-        State (see module docstring).
+        State (see module docstring); for lanes, 2N components of shape (L,).
     u : float, N·m
-        Table drive torque.
+        Table drive torque (lanes: a float or an (L,) array).
     wob : float, N
-        Weight on bit.
+        Weight on bit (lanes: a float or an (L,) array).
     mode : int
         ``STICK`` holds the bit (its speed and acceleration are zero); otherwise the
-        sliding direction.
+        sliding direction. An (L,) array of modes (float or int) means lanes.
     model : DrillStringModel
 
     Returns
     -------
     list of float
-        ``(ω_0, ..., ω_{N-1}, α_0, ..., α_{N-1})``.
+        ``(ω_0, ..., ω_{N-1}, α_0, ..., α_{N-1})``; for lanes, 2N arrays of shape (L,).
     """
     c = model.chain
     n = len(c.inertia)
     k = c.stiffness
     d = c.damping
     inv_j = model.inv_inertia
-    # Torque carried by each spring-damper, positive when disk i leads disk i+1.
-    tau = [k[i] * (x[i] - x[i + 1]) + d[i] * (x[n + i] - x[n + i + 1]) for i in range(n - 1)]
     acc = [0.0] * n
-    acc[0] = (u - c.table_damping * x[n] - tau[0]) * inv_j[0]
-    for i in range(1, n - 1):
-        acc[i] = (tau[i - 1] - tau[i]) * inv_j[i]
-    if mode == STICK:
+    # tau: torque carried by spring-damper i, positive when disk i leads disk i+1; disk i
+    # takes the torque from above (the drive at the table) minus tau.
+    above = u - c.table_damping * x[n]
+    for i in range(n - 1):
+        tau = k[i] * (x[i] - x[i + 1]) + d[i] * (x[n + i] - x[n + i + 1])
+        acc[i] = (above - tau) * inv_j[i]
+        above = tau
+    lanes = isinstance(mode, np.ndarray)
+    if not lanes and mode == STICK:
         # Bit held by the rock: no motion (the rock supplies T_b = T_r, see bit_torque).
-        return list(x[n:2 * n - 1]) + [0.0] + acc[:-1] + [0.0]
+        return [*x[n:2 * n - 1], 0.0, *acc[:-1], 0.0]
     wb = x[2 * n - 1]
-    friction = mode * model.slip_coefficient(abs(wb), model.friction) * wob * c.bit_radius
-    acc[n - 1] = (tau[n - 2] - c.bit_damping * wb - friction) * inv_j[n - 1]
-    return list(x[n:]) + acc
+    mu = model.slip_coefficient(abs(wb), model.friction, np if lanes else math)
+    friction = mode * mu * wob * c.bit_radius
+    acc[n - 1] = (above - c.bit_damping * wb - friction) * inv_j[n - 1]
+    if not lanes:
+        return [*x[n:], *acc]
+    # Lanes: the stuck ones get the STICK branch's zeros (their friction term is 0 · μ).
+    stuck = mode == STICK
+    return [*x[n:2 * n - 1], np.where(stuck, 0.0, wb), *acc[:-1],
+            np.where(stuck, 0.0, acc[n - 1])]
+
+
+def event_value(x: State, mode: int, ts: float, model: DrillStringModel) -> float:
+    """The stick/slip event function of ``mode``: negative before the event, >= 0 once it
+    has happened.
+
+    Stuck: ``|T_r| − T_s`` (break-away when the string's torque reaches the static
+    torque ``ts`` N·m). Sliding in direction d: ``−d · ω_b`` (the bit has stopped). Lanes
+    (``mode`` an array, ``ts`` a float or (L,) array): one value per lane.
+    """
+    if isinstance(mode, np.ndarray):
+        return np.where(mode == STICK, abs(reaction_torque(x, model)) - ts, -mode * x[-1])
+    if mode == STICK:
+        return abs(reaction_torque(x, model)) - ts
+    return -mode * x[-1]
+
+
+def event_free(g: float, mode: int) -> bool:
+    """Whether a step in ``mode`` that ends with event value ``g`` (:func:`event_value`)
+    holds no event, so that it is taken as it is.
+
+    ``g < 0``: before the event. ``g == 0`` for a stuck bit: ``|T_r| = T_s`` still holds,
+    stuck; for a sliding bit the speed has reached zero: an event. NaN: not event-free (the
+    event path then meets it). Lanes (arrays): a bool array.
+    """
+    return (g < 0.0) | ((g == 0.0) & (mode == STICK))
 
 
 def kinetic_energy(x: State, model: DrillStringModel) -> float:

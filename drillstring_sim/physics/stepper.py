@@ -47,6 +47,8 @@ from drillstring_sim.physics.model import (
     STICK,
     DrillStringModel,
     classify_mode,
+    event_free,
+    event_value,
     reaction_torque,
     rhs,
 )
@@ -131,13 +133,7 @@ class HybridStepper:
             raise ParameterError(f"event_tol = {event_tol!r}: must be a finite number > 0 (s)")
         if not (math.isfinite(expo_tol) and expo_tol > 0):
             raise ParameterError(f"expo_tol = {expo_tol!r}: must be a finite number > 0 (rad/s)")
-        if len(x0) != 2 * model.n:
-            raise ParameterError(
-                f"x0 has {len(x0)} values: a {model.n}-disk chain has {2 * model.n} states"
-            )
-        x = [float(v) for v in x0]
-        if not all(math.isfinite(v) for v in x):
-            raise ParameterError(f"x0 = {x!r}: all states must be finite")
+        x = _checked_state("x0", x0, model)
         self.model = model
         self.method = method
         self._step, self.order = METHODS[method]
@@ -152,23 +148,12 @@ class HybridStepper:
         self.t = float(t0)
         if mode is None:
             mode = classify_mode(x, wob, model)
-        elif mode not in (STICK, SLIP_POS, SLIP_NEG):
-            raise ParameterError(f"mode = {mode!r}: must be STICK (0), SLIP_POS (1) or SLIP_NEG (-1)")
-        if mode == STICK:
-            x[-1] = 0.0
-        self.x = x
-        self.mode = mode
+        self.x, self.mode = _held_bit(x, _checked_mode(mode))
         self.status = "running"
         self.n_steps = self.n_rhs = self.n_events = self.n_sticks = self.n_slips = 0
         self.n_rejected = self.n_fallback = 0
 
     # ------------------------------------------------------------------ events
-    def _event_value(self, x: Sequence[float], mode: int, ts: float) -> float:
-        """Negative before the event, >= 0 once it has happened."""
-        if mode == STICK:
-            return abs(reaction_torque(x, self.model)) - ts
-        return -mode * x[-1]
-
     def _transition(self, x: list[float], wob: float, mode: int, x_ahead: Sequence[float],
                     back: bool = False) -> int:
         """Mode after an event in ``mode`` at state ``x`` (the bit speed is zero there).
@@ -216,8 +201,8 @@ class HybridStepper:
         remaining = h
         for _ in range(_MAX_EVENTS_PER_STEP):
             x1 = self._substep(u, wob, mode, t, x, remaining)
-            g1 = self._event_value(x1, mode, ts)
-            if g1 < 0.0 or (g1 == 0.0 and mode == STICK):
+            g1 = event_value(x1, mode, ts, self.model)
+            if event_free(g1, mode):
                 if mode == STICK:
                     x1[-1] = 0.0
                 self.t, self.x, self.mode = t + remaining, x1, mode
@@ -243,10 +228,10 @@ class HybridStepper:
     def _locate(self, u, wob, mode, t, x, h, ts) -> tuple[float, list[float], bool]:
         """Smallest sub-step s in (0, h] at which the event has happened, the state there, and
         whether a slide that started from rest turned straight back (s = 0)."""
-        a, ga = 0.0, self._event_value(x, mode, ts)
+        a, ga = 0.0, event_value(x, mode, ts, self.model)
         b = h
         xb = self._substep(u, wob, mode, t, x, b)
-        gb = self._event_value(xb, mode, ts)
+        gb = event_value(xb, mode, ts, self.model)
         if ga == 0.0 and mode != STICK:
             # A slide that starts from rest (just switched, ω_b = 0 exactly): its stop is the
             # next zero of ω_b after it has moved in its direction, not the start. Find a
@@ -255,7 +240,7 @@ class HybridStepper:
             s = 0.5 * h
             while s > self.event_tol:
                 xs = self._substep(u, wob, mode, t, x, s)
-                gs = self._event_value(xs, mode, ts)
+                gs = event_value(xs, mode, ts, self.model)
                 if gs < 0.0:
                     a, ga = s, gs
                     break
@@ -274,7 +259,7 @@ class HybridStepper:
             if not (a < s < b):
                 s = 0.5 * (a + b)
             xs = self._substep(u, wob, mode, t, x, s)
-            gs = self._event_value(xs, mode, ts)
+            gs = event_value(xs, mode, ts, self.model)
             if gs >= 0.0:
                 b, gb, xb = s, gs, xs
                 if side == -1:
@@ -286,6 +271,50 @@ class HybridStepper:
                     gb *= 0.5
                 side = 1
         return b, xb, False
+
+    def set_state(self, t: float, x: Sequence[float], mode: int) -> None:
+        """Continue from time ``t`` (s), state ``x`` (rad, rad/s) and bit mode ``mode``.
+
+        Checked as at construction (2N finite values; ``mode`` STICK, SLIP_POS or SLIP_NEG);
+        a stuck bit's speed is set to exactly 0. Counters and the method's settings are
+        kept. With :meth:`step`, this takes single steps from states held elsewhere (the
+        lanes of :class:`~drillstring_sim.physics.batched.BatchedStepper` whose step holds
+        a stick/slip event).
+        """
+        if not (isinstance(t, (int, float)) and math.isfinite(t)):
+            raise ParameterError(f"t = {t!r}: must be a finite number (s)")
+        x = _checked_state("x", x, self.model)
+        self.x, self.mode = _held_bit(x, _checked_mode(mode))
+        self.t = float(t)
+
+    def step(self, h: float, u: TorqueInput, wob: float) -> None:
+        """One base step of ``h`` s from the current state with the inputs held, by the
+        Runge-Kutta formula of the method (``rk4`` for ``expo``).
+
+        A stick/slip event inside the step is located and the mode switched, the rest of
+        the step is taken in the new mode: exactly what :meth:`advance` does for each of its
+        base steps (``advance(t + h, u, wob)`` with ``h <= max_step`` and a Runge-Kutta
+        method is this one step). Counts one step.
+
+        Parameters
+        ----------
+        h : float, s
+            Step length, finite and > 0 (:meth:`advance` keeps its steps within
+            ``max_step``; here that is the caller's choice).
+        u : callable ``u(t, x) -> N·m``
+            Table torque.
+        wob : float, N
+            Weight on bit over the step.
+        """
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
+            raise ParameterError(f"h = {h!r}: must be a finite number > 0 (s)")
+        t_end = self.t + h
+        self._one_step(h, u, wob)
+        self.t = t_end
+        self.n_steps += 1
+        if not math.isfinite(sum(self.x)):  # finite iff every state is (no overflow here)
+            self.status = "failed"
+            raise IntegrationError(f"state became non-finite at t = {self.t:.9g} s: {self.x!r}")
 
     def advance(self, t_end: float, u: TorqueInput, wob: float) -> None:
         """Integrate from ``self.t`` to ``t_end`` with the inputs held as given.
@@ -385,6 +414,31 @@ class HybridStepper:
             self.n_fallback += 1
             span.record(i, self.x, self.mode)
         return i
+
+
+def _checked_state(key: str, x: Sequence[float], model: DrillStringModel) -> list[float]:
+    """``x`` as a list of 2N finite floats, or ParameterError naming ``key``."""
+    if len(x) != 2 * model.n:
+        raise ParameterError(
+            f"{key} has {len(x)} values: a {model.n}-disk chain has {2 * model.n} states"
+        )
+    out = [float(v) for v in x]
+    if not all(math.isfinite(v) for v in out):
+        raise ParameterError(f"{key} = {out!r}: all states must be finite")
+    return out
+
+
+def _checked_mode(mode: object) -> int:
+    if mode not in (STICK, SLIP_POS, SLIP_NEG):
+        raise ParameterError(f"mode = {mode!r}: must be STICK (0), SLIP_POS (1) or SLIP_NEG (-1)")
+    return int(mode)
+
+
+def _held_bit(x: list[float], mode: int) -> tuple[list[float], int]:
+    """A stuck bit does not move: its speed is exactly 0."""
+    if mode == STICK:
+        x[-1] = 0.0
+    return x, mode
 
 
 class Span(NamedTuple):
