@@ -8,6 +8,11 @@ result (``r.t``), not offsets from its start.
 A :class:`SimResult` is checked once, when it is made; the functions here check their own
 options and raise :class:`~drillstring_common.errors.ParameterError` (a ``ValueError``)
 naming the offending one.
+
+:func:`severity_series` and :func:`trailing_mean` are the array forms behind
+:func:`severity_index` and :func:`final_speeds`: they take a time grid and speeds with any
+leading axes (lanes: many runs on one grid, as a batched map has them), so a map and a
+single run are reduced by the same code.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from drillstring_common.errors import ParameterError
-from drillstring_sim.result import STICK, SimResult
+from drillstring_sim.result import STICK, SimResult, check_times
 
 __all__ = [
     "Metrics",
@@ -30,15 +35,30 @@ __all__ = [
     "peak_torque",
     "settling_time",
     "severity_index",
+    "severity_series",
     "steady_state_error",
     "stick_phases",
     "summary",
+    "trailing_mean",
 ]
 
 # Relative / absolute tolerance on the sample period for "uniform sampling". The absolute part
 # admits nanosecond-rounded bag timestamps.
 _DT_RTOL = 1e-6
 _DT_ATOL = 2e-9
+
+
+def _check_series(t, values, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(t, values) for the array forms: ``values`` (..., n) finite, sampled at ``t`` (n,)."""
+    t = check_times(t)
+    v = np.asarray(values, dtype=float)
+    if v.ndim < 1 or v.shape[-1] != t.shape[0]:
+        raise ParameterError(
+            f"{name} has shape {v.shape}: its last axis must be the {t.shape[0]} samples of t"
+        )
+    if not np.all(np.isfinite(v)):
+        raise ParameterError(f"{name} contains non-finite values")
+    return t, v
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -52,20 +72,20 @@ def _duration(r: SimResult) -> float:
     return float(r.t[-1] - r.t[0])
 
 
-def _check_window(name: str, window_s: float, r: SimResult) -> float:
+def _check_window(name: str, window_s: float, t: np.ndarray) -> float:
     window_s = _check_positive(name, window_s)
-    duration = _duration(r)
+    duration = float(t[-1] - t[0])
     # A window equal to the run, up to rounding of the time grid, is allowed.
     if window_s > duration * (1 + 1e-9) + 1e-12:
         raise ParameterError(
-            f"{name}={window_s!r} s is longer than the run ({duration!r} s from t={r.t[0]!r})"
+            f"{name}={window_s!r} s is longer than the run ({duration!r} s from t={t[0]!r})"
         )
     return window_s
 
 
-def _span(r: SimResult, t_from: float | None, t_to: float | None) -> slice:
+def _span(t: np.ndarray, t_from: float | None, t_to: float | None) -> slice:
     """Index slice of the samples with ``t_from <= t <= t_to`` (None = run start / end)."""
-    t = np.asarray(r.t)
+    t = np.asarray(t)
     lo_t = float(t[0]) if t_from is None else float(t_from)
     hi_t = float(t[-1]) if t_to is None else float(t_to)
     for name, v in (("t_from", lo_t), ("t_to", hi_t)):
@@ -83,10 +103,10 @@ def _span(r: SimResult, t_from: float | None, t_to: float | None) -> slice:
     return slice(lo, hi)
 
 
-def _uniform_dt(r: SimResult) -> float:
-    t = np.asarray(r.t, dtype=float)
+def _uniform_dt(t: np.ndarray) -> float:
+    t = np.asarray(t, dtype=float)
     if t.shape[0] < 2:
-        raise ParameterError("r.t needs at least two samples for a windowed measure")
+        raise ParameterError("t needs at least two samples for a windowed measure")
     dts = np.diff(t)
     dt = float(np.median(dts))
     dev = float(np.max(np.abs(dts - dt)))
@@ -113,7 +133,7 @@ def peak_bit_speed(r: SimResult, t_from: float | None = None, t_to: float | None
     float, rad/s
         ``max(r.bit_speed)`` over the span (the paper's "bit peak ≈ 3.5 rad/s" of Fig. 2).
     """
-    return float(np.max(r.bit_speed[_span(r, t_from, t_to)]))
+    return float(np.max(r.bit_speed[_span(r.t, t_from, t_to)]))
 
 
 def peak_torque(r: SimResult, t_from: float | None = None, t_to: float | None = None) -> float:
@@ -126,7 +146,7 @@ def peak_torque(r: SimResult, t_from: float | None = None, t_to: float | None = 
     float, N·m
         ``max(|r.table_torque|)`` over the span (the paper's ≈ 8.5 kN·m of Fig. 3b).
     """
-    return float(np.max(np.abs(np.asarray(r.table_torque)[_span(r, t_from, t_to)])))
+    return float(np.max(np.abs(np.asarray(r.table_torque)[_span(r.t, t_from, t_to)])))
 
 
 def final_speeds(r: SimResult, window_s: float = 10.0) -> tuple[float, float]:
@@ -144,9 +164,32 @@ def final_speeds(r: SimResult, window_s: float = 10.0) -> tuple[float, float]:
     -------
     (table, bit) : tuple of float, rad/s
     """
-    window_s = _check_window("window_s", window_s, r)
-    s = _span(r, float(r.t[-1]) - window_s, None)
-    return float(np.mean(r.table_speed[s])), float(np.mean(r.bit_speed[s]))
+    return (float(trailing_mean(r.t, r.table_speed, window_s)),
+            float(trailing_mean(r.t, r.bit_speed, window_s)))
+
+
+def trailing_mean(t, values, window_s: float = 10.0):
+    """Mean of ``values`` over the last ``window_s`` seconds: the array form of
+    :func:`final_speeds`.
+
+    Parameters
+    ----------
+    t : (n,) float array, s
+        Sample times, strictly increasing.
+    values : (..., n) float array
+        Samples at ``t`` on the last axis (finite); leading axes are independent series
+        (lanes of a batch of runs on one grid).
+    window_s : float, s
+        Length of the trailing window; the samples with ``t >= t[-1] - window_s`` are
+        averaged (plain sample mean). Must be positive and no longer than ``t`` spans.
+
+    Returns
+    -------
+    float array of shape ``values.shape[:-1]`` (0-d for 1-D values), in the values' unit
+    """
+    t, v = _check_series(t, values, "values")
+    window_s = _check_window("window_s", window_s, t)
+    return np.mean(v[..., _span(t, float(t[-1]) - window_s, None)], axis=-1)
 
 
 def settling_time(
@@ -208,7 +251,7 @@ def settling_time(
         e = r.bit_speed - w_final
     else:
         raise ParameterError(f"quantity must be 'sync' or 'bit', got {quantity!r}")
-    s = _span(r, t_from, None)
+    s = _span(r.t, t_from, None)
     t = np.asarray(r.t)[s]
     out = np.abs(e[s]) > tol
     if not out.any():
@@ -296,26 +339,50 @@ def severity_index(r: SimResult, window_s: float = 20.0) -> tuple[np.ndarray, np
         If sampling is not uniform, or ``window_s`` is shorter than a sample period or longer
         than the run.
     """
-    window_s = _check_window("window_s", window_s, r)
-    dt = _uniform_dt(r)
-    n = len(r.t)
+    return severity_series(r.t, r.bit_speed, window_s)
+
+
+def severity_series(t, speed, window_s: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
+    """The severity index of speeds sampled at ``t``: the array form of
+    :func:`severity_index` (same windows, conventions and errors).
+
+    Parameters
+    ----------
+    t : (n,) float array, s
+        Sample times, uniformly spaced.
+    speed : (..., n) float array, rad/s
+        Speeds at ``t`` on the last axis (finite); leading axes are independent series
+        (lanes of a batch of runs on one grid).
+    window_s : float, s
+        Window length; at least one sample period and no longer than ``t`` spans.
+
+    Returns
+    -------
+    t : (n - m,) float array, s
+        Window end times, ``t[m:]``.
+    ssi : (..., n - m) float array, dimensionless
+    """
+    t, w = _check_series(t, speed, "speed")
+    window_s = _check_window("window_s", window_s, t)
+    dt = _uniform_dt(t)
+    n = len(t)
     m = min(round(window_s / dt), n - 1)
     if m < 1:
         raise ParameterError(f"window_s={window_s!r} s is shorter than the sample period {dt!r} s")
-    w = np.asarray(r.bit_speed, dtype=float)
     size = m + 1
     # Centred filters whose windows lie fully inside the data; shifting by (m - size // 2)
     # turns them into trailing windows ending at sample k (boundary mode never matters).
     k = np.arange(m, n)
     c = k - m + size // 2
-    w_max = maximum_filter1d(w, size)[c]
-    w_min = minimum_filter1d(w, size)[c]
-    cum = np.concatenate(([0.0], np.cumsum(0.5 * (w[1:] + w[:-1]))))
-    w_mean = (cum[k] - cum[k - m]) / m
-    ssi = np.full(k.shape, np.inf)
+    w_max = maximum_filter1d(w, size, axis=-1)[..., c]
+    w_min = minimum_filter1d(w, size, axis=-1)[..., c]
+    cum = np.concatenate((np.zeros(w.shape[:-1] + (1,)),
+                          np.cumsum(0.5 * (w[..., 1:] + w[..., :-1]), axis=-1)), axis=-1)
+    w_mean = (cum[..., k] - cum[..., k - m]) / m
+    ssi = np.full(w_mean.shape, np.inf)
     pos = w_mean > 0
     ssi[pos] = (w_max[pos] - w_min[pos]) / (2.0 * w_mean[pos])
-    return np.asarray(r.t, dtype=float)[m:].copy(), ssi
+    return t[m:].copy(), ssi
 
 
 def stick_phases(r: SimResult, speed_tol: float | None = None) -> list[tuple[float, float]]:

@@ -16,7 +16,7 @@ import numpy as np
 from drillstring_common.errors import ParameterError
 from drillstring_sim.physics.model import SLIP_NEG, SLIP_POS, STICK
 
-__all__ = ["SLIP_NEG", "SLIP_POS", "STICK", "SimResult", "check_result"]
+__all__ = ["SLIP_NEG", "SLIP_POS", "STICK", "SimResult", "check_result", "check_times"]
 
 
 @dataclass(frozen=True)
@@ -113,16 +113,7 @@ def check_result(r: SimResult) -> None:
         differs from ``len(r.t)``; if ``velocity``/``position`` are not ``(n, N)`` with the same
         shape and ``N == len(disk_names)``; or if ``velocity`` is not finite.
     """
-    t = np.asarray(r.t)
-    if t.ndim != 1:
-        raise ParameterError(f"r.t must be 1-D, got shape {t.shape}")
-    n = t.shape[0]
-    if n == 0:
-        raise ParameterError("r.t is empty: a result needs at least one sample")
-    if not np.all(np.isfinite(t)):
-        raise ParameterError("r.t contains non-finite sample times")
-    if n > 1 and not np.all(np.diff(t) > 0):
-        raise ParameterError("r.t must be strictly increasing")
+    n = check_times(r.t, "r.t").shape[0]
     vel = np.asarray(r.velocity)
     pos = np.asarray(r.position)
     if vel.ndim != 2 or vel.shape[0] != n or vel.shape[1] < 1:
@@ -147,3 +138,26 @@ def check_result(r: SimResult) -> None:
                              f"{np.shape(r.effort)}")
     if not np.all(np.isfinite(vel)):
         raise ParameterError("r.velocity contains non-finite values")
+
+
+def check_times(t, name: str = "t") -> np.ndarray:
+    """``t`` as a 1-D float array of sample times, s: non-empty, finite, strictly increasing.
+
+    The time-grid rule of a result (:func:`check_result`), also applied by the metrics' array
+    forms to a bare grid.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``name``, if ``t`` breaks the rule.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1:
+        raise ParameterError(f"{name} must be 1-D, got shape {t.shape}")
+    if t.shape[0] == 0:
+        raise ParameterError(f"{name} is empty: a result needs at least one sample")
+    if not np.all(np.isfinite(t)):
+        raise ParameterError(f"{name} contains non-finite sample times")
+    if t.shape[0] > 1 and not np.all(np.diff(t) > 0):
+        raise ParameterError(f"{name} must be strictly increasing")
+    return t

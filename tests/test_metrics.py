@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from drillstring_common.errors import ParameterError
 from drillstring_sim import metrics as M
 from drillstring_sim.result import SLIP_NEG, SLIP_POS, STICK, SimResult
 
@@ -393,3 +394,45 @@ def test_summary_without_vd():
     m = M.summary(_controlled_run(vd=None))
     assert m.steady_state_error is None
     assert "n/a" in m.format_table()
+
+
+# ---------------------------------------------------------------- array forms (lanes)
+
+
+@settings(max_examples=40, deadline=None, database=None)
+@given(lanes=st.integers(1, 6), n=st.integers(30, 400), seed=st.integers(0, 2**32 - 1),
+       sev_window=st.floats(0.05, 0.29), fin_window=st.floats(0.01, 0.29))
+def test_array_forms_equal_the_result_functions_lane_by_lane(lanes, n, seed, sev_window,
+                                                             fin_window):
+    """severity_series / trailing_mean of a (lanes, n) array equal severity_index /
+    final_speeds of each lane's own result, float for float (one code path)."""
+    rng = np.random.default_rng(seed)
+    t = grid(0.001 * (n - 1), 0.001)
+    bit = rng.uniform(-1.0, 6.0, (lanes, n))
+    table = rng.uniform(0.0, 6.0, (lanes, n))
+    sev_window = min(sev_window, float(t[-1]))
+    fin_window = min(fin_window, float(t[-1]))
+    t_end, ssi = M.severity_series(t, bit, sev_window)
+    mean_bit = M.trailing_mean(t, bit, fin_window)
+    mean_table = M.trailing_mean(t, table, fin_window)
+    assert ssi.shape == (lanes, len(t_end)) and mean_bit.shape == (lanes,)
+    for i in range(lanes):
+        r = make_result(t, bit[i], table[i])
+        t_r, ssi_r = M.severity_index(r, sev_window)
+        assert np.array_equal(t_r, t_end) and np.array_equal(ssi_r, ssi[i])
+        assert M.final_speeds(r, fin_window) == (mean_table[i], mean_bit[i])
+
+
+def test_array_forms_check_their_arguments():
+    t = grid(1.0, 0.01)
+    with pytest.raises(ParameterError, match="last axis"):
+        M.trailing_mean(t, np.zeros((2, 50)), 0.5)
+    with pytest.raises(ParameterError, match="non-finite"):
+        M.severity_series(t, np.full(len(t), np.nan), 0.5)
+    with pytest.raises(ParameterError, match="strictly increasing"):
+        M.trailing_mean(t[::-1], np.zeros(len(t)), 0.5)
+    with pytest.raises(ParameterError, match="window_s"):
+        M.severity_series(t, np.ones(len(t)), 2.0)
+    # A trailing window over the tail of a longer run: the same samples as over the run.
+    w = np.sin(t) + 2.0
+    assert M.trailing_mean(t[60:], w[60:], 0.3) == M.trailing_mean(t, w, 0.3)
