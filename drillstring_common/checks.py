@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from numbers import Real
 
+import numpy as np
+
 from drillstring_common.errors import ParameterError
 
 
@@ -15,6 +17,27 @@ def finite(name: str, value: object) -> float:
     v = float(value)
     if not math.isfinite(v):
         raise ParameterError(f"{name} = {value!r}: must be finite")
+    return v
+
+
+def finite_lanes(name: str, value: object) -> float | np.ndarray:
+    """``value`` as :func:`finite` does, or, for a 1-D numpy array (one value per lane of a
+    batched run), as a read-only float array whose values are all finite.
+
+    Only a numpy array means lanes: a list (what a YAML file or a parameter gives) is refused
+    as :func:`finite` refuses it.
+    """
+    if not isinstance(value, np.ndarray):
+        return finite(name, value)
+    if value.ndim != 1 or value.size == 0 or value.dtype.kind not in "iuf":
+        raise ParameterError(
+            f"{name} is an array of shape {value.shape} and dtype {value.dtype}: must be one "
+            "real number per lane (1-D, not empty) or a single number"
+        )
+    v = value.astype(float)
+    if not np.all(np.isfinite(v)):
+        raise ParameterError(f"{name} = {value!r}: every lane's value must be finite")
+    v.flags.writeable = False
     return v
 
 

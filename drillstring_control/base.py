@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from drillstring_common.checks import finite
+from drillstring_common.checks import finite, finite_lanes
 from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
 from drillstring_common.torque import AffineTorque
@@ -76,13 +76,22 @@ def limit_from_param(value: Any) -> float | None:
 
 
 def shared_values(p: Mapping[str, Any]) -> dict[str, Any]:
-    """The shared parameters as the laws' constructor arguments (vd, u0, t_on, torque_limit)."""
-    return {"vd": number(p, VD), "u0": number(p, U0), "t_on": switch_time(p["t_on"]),
-            "torque_limit": limit_from_param(p["torque_limit"])}
+    """The shared parameters as the laws' constructor arguments (vd, u0, t_on, torque_limit).
+
+    ``vd`` may be a 1-D numpy array, one desired speed per lane of a batched run
+    (:meth:`~drillstring_control.registry.ControllerSpec.build_lanes`): the laws' arithmetic
+    is elementwise, so one law object serves all lanes, each with its own state.
+    """
+    return {"vd": finite_lanes(VD.name, p[VD.name]), "u0": number(p, U0),
+            "t_on": switch_time(p["t_on"]), "torque_limit": limit_from_param(p["torque_limit"])}
 
 
 def shared_params(law: Any) -> dict[str, Any]:
-    """The inverse of :func:`shared_values` for a law with those four attributes."""
+    """The inverse of :func:`shared_values` for a law with those four attributes (a law for
+    lanes, with one ``vd`` per lane, is not one set of parameters: an error)."""
+    if isinstance(law.vd, np.ndarray):
+        raise ParameterError(f"vd = {law.vd!r}: a law for lanes (one vd per lane) has no "
+                             "parameter values; its ControllerSpec has them")
     return {"vd": float(law.vd), "u0": float(law.u0), "t_on": float(law.t_on),
             "torque_limit": 0.0 if law.torque_limit is None else float(law.torque_limit)}
 

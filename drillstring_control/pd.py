@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from drillstring_common.checks import finite, non_negative
+from drillstring_common.checks import finite, finite_lanes, non_negative
 from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
 from drillstring_common.torque import AffineTorque
@@ -63,8 +63,9 @@ class PDController(Controller):
     Attributes
     ----------
     gains : PDGains
-    vd : float, rad/s
-        Desired speed Φ̇d.
+    vd : float or (L,) array, rad/s
+        Desired speed Φ̇d; an array gives one per lane of a batched run
+        (:meth:`~drillstring_control.registry.ControllerSpec.build_lanes`).
     u0 : float, N·m
         Table torque before the law is switched on.
     t_on : float, s
@@ -85,7 +86,7 @@ class PDController(Controller):
         # checked, not converted: from_params hands over floats
         if not isinstance(self.gains, PDGains):
             raise ParameterError(f"gains = {self.gains!r}: must be a PDGains")
-        finite("vd", self.vd)
+        finite_lanes("vd", self.vd)
         finite("u0", self.u0)
         check_switch_time("t_on", self.t_on)
         check_limit(self.torque_limit)

@@ -30,7 +30,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from drillstring_common.checks import finite, non_negative
+from drillstring_common.checks import finite, finite_lanes, non_negative
 from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
 from drillstring_control.base import (
@@ -64,13 +64,15 @@ class PIDController(StatefulController):
     gains : PDGains
     ki : float, N·m/rad
         Integral gain on the bit-speed error (N·m per rad of accumulated error).
-    vd : float, rad/s
+    vd : float or (L,) array, rad/s
+        Desired speed; an array gives one per lane (``ControllerSpec.build_lanes``), each lane
+        with its own integral.
     u0 : float, N·m
         Table torque before ``t_on``.
     t_on : float, s
     torque_limit : float or None, N·m
         Output saturation and anti-windup limit; None = none.
-    integral : float, rad
+    integral : float or (L,) array, rad
         State: ∫(vd − ωb) dt since switch-on.
     """
 
@@ -87,7 +89,7 @@ class PIDController(StatefulController):
         if not isinstance(self.gains, PDGains):
             raise ParameterError(f"gains = {self.gains!r}: must be a PDGains")
         self.ki = non_negative("ki", self.ki)
-        self.vd = finite("vd", self.vd)
+        self.vd = finite_lanes("vd", self.vd)
         self.u0 = finite("u0", self.u0)
         self.t_on = check_switch_time("t_on", self.t_on)
         self.torque_limit = check_limit(self.torque_limit)

@@ -18,7 +18,9 @@ scenario's ``controller:`` block:
 * each law's own, under its name (``pd.k1``, ``pid.ki``, ``softspeed.kp``, ...).
 
 A :class:`ControllerSpec` holds validated values, not a controller: each run builds a fresh
-law from it, so no state carries over from one run to the next.
+law from it, so no state carries over from one run to the next. A batch of runs that differ
+only in the desired speed (the lanes of a stick-slip map) builds one law for all of them with
+:meth:`ControllerSpec.build_lanes`.
 """
 
 from __future__ import annotations
@@ -27,11 +29,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from drillstring_common.checks import non_negative
 from drillstring_common.errors import ConfigError, DrillStringError, UnknownNameError
 from drillstring_control import actuator
 from drillstring_control.actuator import Actuated
-from drillstring_control.base import SHARED, Controller, LawParameter, StatefulController
+from drillstring_control.base import SHARED, VD, Controller, LawParameter, StatefulController
 from drillstring_control.constant import ConstantTorque
 from drillstring_control.pd import PDController
 from drillstring_control.pid import PIDController
@@ -152,6 +156,10 @@ class ControllerSpec:
                     where: str = "") -> ControllerSpec:
         """Checked by building the law once (errors as :func:`build`)."""
         p = complete(params or {}, where=where)
+        if isinstance(p[VD.name], np.ndarray):
+            raise ConfigError(f"{where + ': ' if where else ''}vd = {p[VD.name]!r}: a "
+                              "ControllerSpec holds one desired speed (build_lanes(vd) makes a "
+                              "law with one per lane)")
         build(p, where=where)
         bit_speed_source(p, where=where)
         return cls(tuple(sorted(p.items())))
@@ -174,6 +182,30 @@ class ControllerSpec:
     def build(self) -> Controller:
         """A fresh law, in its initial state."""
         return build(self.values())
+
+    def build_lanes(self, vd) -> Controller:
+        """A fresh law for L lanes run together: these values with one desired speed per lane.
+
+        The laws' arithmetic is elementwise, so the one law takes measurements whose fields
+        are (L,) arrays and returns one command per lane, each lane with its own state
+        (integral, filter, drive); lane ``i`` computes what ``with_values({"vd": vd[i]})
+        .build()`` computes for it alone. A law without a desired speed (``constant``)
+        ignores ``vd``.
+
+        Parameters
+        ----------
+        vd : (L,) array, rad/s
+            Desired speed of each lane (1-D, finite).
+
+        Raises
+        ------
+        ConfigError
+            ``vd`` is not a 1-D array of finite numbers.
+        """
+        if not isinstance(vd, np.ndarray):
+            raise ConfigError(f"vd = {vd!r}: build_lanes needs a 1-D numpy array, one desired "
+                              "speed per lane (build() makes a law for one run)")
+        return build({**self.values(), VD.name: vd})
 
     @property
     def law(self) -> str:

@@ -28,7 +28,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from drillstring_common.checks import finite, non_negative
+from drillstring_common.checks import finite, finite_lanes, non_negative
 from drillstring_common.measurement import Measurement, SurfaceMeasurement
 from drillstring_control.base import (
     T_ON,
@@ -65,7 +65,7 @@ class _SurfaceLaw(StatefulController):
         return self.vd
 
     def _check_common(self) -> None:
-        self.vd = finite("vd", self.vd)
+        self.vd = finite_lanes("vd", self.vd)
         self.u0 = finite("u0", self.u0)
         self.t_on = check_switch_time("t_on", self.t_on)
         self.torque_limit = check_limit(self.torque_limit)
@@ -112,8 +112,9 @@ class SoftSpeedController(_SurfaceLaw):
         Proportional gain P (= ζ by the tuning rule).
     ki : float, N·m/rad
         Integral gain I (= J_t ω_s²).
-    vd : float, rad/s
-        Table speed set-point (the bit follows at steady state).
+    vd : float or (L,) array, rad/s
+        Table speed set-point (the bit follows at steady state); an array gives one per lane
+        (``ControllerSpec.build_lanes``).
     u0 : float, N·m
     t_on : float, s
     torque_limit : float or None, N·m
