@@ -37,7 +37,8 @@ def main() -> None:
     t_one = (time.perf_counter() - t0) / len(sample)
     t_loop = t_one * ww.size
     print(f"{a.controller}: {a.n} x {a.n} = {ww.size} points of {a.duration:g} s")
-    print(f"batched: {t_batch:.1f} s ({int(res.n_events.sum())} events by the scalar path)")
+    print(f"batched: {t_batch:.1f} s ({int(res.n_events.sum())} stick/slip events, located by the "
+          "single-run stepper)")
     print(f"loop of single runs: {t_one:.3f} s per run on {len(sample)} sampled points, "
           f"extrapolated {t_loop:.0f} s")
     print(f"ratio loop / batched: {t_loop / t_batch:.0f}x")

@@ -1,23 +1,27 @@
-"""Batched runs: one sampled-mode scenario for many (WOB, vd) lanes at once, vectorised.
+"""Batched stick-slip maps: one sampled-mode scenario for many (WOB, vd) lanes at once.
 
-The lanes' states are one ``(lanes, 2N)`` array. Every physics step takes the ``rk4`` step of
-:class:`~drillstring_sim.physics.stepper.HybridStepper` for all lanes with numpy, doing the
-same floating-point operations in the same order as the scalar ``rhs`` / ``rk4`` (each lane
-has its own bit mode and WOB). A lane whose step holds a stick/slip event is re-taken by the
-scalar stepper's own ``_one_step`` from the same state (event location and mode switch exactly
-as in a single run); events are rare, so this costs little. The controller is evaluated once
-per control period for all lanes: the laws use elementwise arithmetic, so they accept
-:class:`~drillstring_control.base.Measurement` fields that are arrays.
+Map-specific orchestration only; the physics and the figures live where single runs have
+them:
 
-Only difference from a single run: numpy's vectorised ``exp`` (the Stribeck term) may differ
-from ``math.exp`` in the last bit for some arguments; the test compares map values with single
-runs (``simulate``) to 1e-9.
+* the lanes come from the grid: lane ``i`` is the scenario at ``(wob[i], vd[i])`` from rest;
+* they are stepped by :class:`~drillstring_sim.physics.batched.BatchedStepper`, the single
+  run's model functions over a lanes axis (a lane whose step holds a stick/slip event is
+  taken by the single-run stepper);
+* the controller is built fresh for all lanes from the scenario's controller spec
+  (:meth:`~drillstring_control.registry.ControllerSpec.build_lanes`, one desired speed per
+  lane) and evaluated once per control period for all of them, as ``simulate`` evaluates
+  it for one;
+* the figures are reduced by :mod:`drillstring_sim.metrics` (:func:`~metrics.severity_series`,
+  :func:`~metrics.trailing_mean`) from the last seconds of each lane.
+
+So a lane equals ``simulate(point_scenario(...))`` of its point: bit for bit with the
+Coulomb law, and to the last bit of numpy's vectorised ``exp`` against ``math.exp`` with
+the Stribeck law (``drillstring_sim.physics.friction``); the tests compare to 1e-9.
 """
 
 from __future__ import annotations
 
-import copy
-import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -25,29 +29,36 @@ import numpy as np
 from drillstring_common.errors import ConfigError, IntegrationError
 from drillstring_common.measurement import Measurement
 from drillstring_common.timebase import ns_to_s, ns_to_s_array, s_to_ns
-from drillstring_control.actuator import Actuated
-from drillstring_control.base import Controller
-from drillstring_sim.physics.model import STICK, classify_mode
-from drillstring_sim.physics.stepper import HybridStepper, held
+from drillstring_sim import metrics
+from drillstring_sim.physics.batched import BATCHED_METHODS, BatchedStepper
 from drillstring_sim.scenario import PRESETS, Scenario, scenario_from_mapping
 
-#: Trailing windows of the map's figures, s (metrics' defaults).
+#: Trailing windows of the map's figures, s (metrics' defaults; a shorter run uses all of it).
 SEVERITY_WINDOW_S = 20.0
 FINAL_WINDOW_S = 10.0
 
 
-def map_scenario(controller: str, duration: float = 200.0, **ctrl: object) -> Scenario:
+def map_scenario(controller: str, duration: float = 200.0, *,
+                 plant: Mapping[str, object] | None = None, **ctrl: object) -> Scenario:
     """The map's scenario: the paper's chain from rest, the law on from t = 0, sampled at
-    10 ms, ``rk4`` at 10 ms steps (the integrator the batch mirrors)."""
-    return point_scenario(controller, None, None, duration, **ctrl)
+    10 ms, ``rk4`` at 10 ms steps.
+
+    ``plant``: overrides of the plant's parameters (``drillstring_plant`` names, e.g.
+    ``{"friction.law": "karnopp_coulomb"}``); ``ctrl``: of the controller's.
+    """
+    return point_scenario(controller, None, None, duration, plant=plant, **ctrl)
 
 
 def point_scenario(controller: str, wob: float | None, vd: float | None,
-                   duration: float = 200.0, **ctrl: object) -> Scenario:
+                   duration: float = 200.0, *, plant: Mapping[str, object] | None = None,
+                   **ctrl: object) -> Scenario:
     """:func:`map_scenario` at one grid point, for a single run with ``simulate``."""
     c = {"controller": controller, "t_on": 0.0, **ctrl}
     if vd is not None:
         c["vd"] = float(vd)
+    p = dict(plant or {})
+    if wob is not None:
+        p["wob"] = float(wob)
     doc = {
         "name": f"map_{controller}",
         "description": "stick-slip map point: from rest, law on at t = 0",
@@ -57,7 +68,7 @@ def point_scenario(controller: str, wob: float | None, vd: float | None,
         "control_mode": "sampled",
         "control_period": 0.01,
         "controller": c,
-        "plant": {} if wob is None else {"wob": float(wob)},
+        "plant": p,
     }
     assert "fig3_pd" in PRESETS  # the paper's parameters, as the presets use them
     return scenario_from_mapping(doc, where=f"<map {controller}>")
@@ -70,10 +81,15 @@ class BatchResult:
     Attributes
     ----------
     wob : (L,) N;  vd : (L,) rad/s
-    severity : (L,)  severity index over the last ``SEVERITY_WINDOW_S`` (metrics' convention)
+    severity : (L,)  severity index over the last ``SEVERITY_WINDOW_S``
+        (:func:`~drillstring_sim.metrics.severity_index`'s last value)
     ss_error : (L,) rad/s   vd − mean bit speed over the last ``FINAL_WINDOW_S``
+        (:func:`~drillstring_sim.metrics.steady_state_error`)
     peak_torque : (L,) N·m  largest |table torque| over the run
-    n_events : (L,) int     stick/slip events taken by the scalar path
+        (:func:`~drillstring_sim.metrics.peak_torque`)
+    n_events : (L,) int     stick/slip events, located by the single-run stepper
+    final_table_speed, final_bit_speed : (L,) rad/s
+        mean speeds over the last ``FINAL_WINDOW_S`` (:func:`~drillstring_sim.metrics.final_speeds`)
     """
 
     wob: np.ndarray
@@ -82,142 +98,81 @@ class BatchResult:
     ss_error: np.ndarray
     peak_torque: np.ndarray
     n_events: np.ndarray
-
-
-def _lanes(ctrl: Controller, vd: np.ndarray) -> Controller:
-    """A copy of ``ctrl`` whose desired speed is one value per lane (fresh state)."""
-    c = copy.deepcopy(ctrl)
-    target = c.inner if isinstance(c, Actuated) else c
-    if hasattr(target, "vd"):
-        object.__setattr__(target, "vd", vd)
-    c.reset()
-    return c
-
-
-class _Rk4:
-    """``rhs`` and ``rk4`` of the scalar stepper, on (lanes, 2N) arrays, same operation order."""
-
-    def __init__(self, model, wob: np.ndarray) -> None:
-        c = model.chain
-        self.n = model.n
-        self.k, self.d = c.stiffness, c.damping
-        self.crt, self.crb = c.table_damping, c.bit_damping
-        self.inv_j = model.inv_inertia
-        self.wob = wob
-        self.rb = c.bit_radius
-        self.fp = model.friction
-        self.law = model.friction_law
-        if self.law not in ("karnopp_stribeck", "karnopp_coulomb"):
-            raise ConfigError(f"friction law {self.law!r}: the batched engine has no array form")
-
-    def _mu(self, speed: np.ndarray) -> np.ndarray:
-        p = self.fp
-        if self.law == "karnopp_coulomb":
-            return np.full(speed.shape, p.mu_dynamic)
-        return p.mu_dynamic + (p.mu_static - p.mu_dynamic) * np.exp(-p.stribeck_decay * speed)
-
-    def f(self, x: np.ndarray, u: np.ndarray, mode_f: np.ndarray, stick: np.ndarray) -> np.ndarray:
-        n, k, d, ij = self.n, self.k, self.d, self.inv_j
-        out = np.empty_like(x)
-        out[:, :n] = x[:, n:]
-        tau = [k[i] * (x[:, i] - x[:, i + 1]) + d[i] * (x[:, n + i] - x[:, n + i + 1])
-               for i in range(n - 1)]
-        out[:, n] = (u - self.crt * x[:, n] - tau[0]) * ij[0]
-        for i in range(1, n - 1):
-            out[:, n + i] = (tau[i - 1] - tau[i]) * ij[i]
-        wb = x[:, 2 * n - 1]
-        friction = mode_f * self._mu(np.abs(wb)) * self.wob * self.rb
-        out[:, 2 * n - 1] = (tau[n - 2] - self.crb * wb - friction) * ij[n - 1]
-        out[stick, n - 1] = 0.0
-        out[stick, 2 * n - 1] = 0.0
-        return out
-
-    def step(self, x, h, u, mode_f, stick):
-        h2 = 0.5 * h
-        k1 = self.f(x, u, mode_f, stick)
-        k2 = self.f(x + h2 * k1, u, mode_f, stick)
-        k3 = self.f(x + h2 * k2, u, mode_f, stick)
-        k4 = self.f(x + h * k3, u, mode_f, stick)
-        h6 = h / 6.0
-        return x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+    final_table_speed: np.ndarray
+    final_bit_speed: np.ndarray
 
 
 def run_batch(sc: Scenario, wob, vd) -> BatchResult:
-    """Run ``sc`` (sampled, ``rk4``, no WOB schedule) for every lane (``wob[i]``, ``vd[i]``)
-    from rest, and reduce each lane to the map's figures."""
+    """Run ``sc`` for every lane (``wob[i]``, ``vd[i]``) from rest and reduce each lane to
+    the map's figures.
+
+    ``sc``: sampled control, a fixed-step Runge-Kutta integrator
+    (:data:`~drillstring_sim.physics.batched.BATCHED_METHODS`), no WOB schedule, the publish
+    period equal to the control period and dividing the duration. Its plant and its
+    controller's law and parameters are used; the controller itself is rebuilt for the lanes
+    (fresh state), so a controller that has run before changes nothing.
+    """
     wob = np.asarray(wob, dtype=float).ravel()
     vd = np.asarray(vd, dtype=float).ravel()
-    if wob.shape != vd.shape:
-        raise ConfigError(f"wob has {wob.size} lanes, vd {vd.size}: must be equal")
-    if sc.control_mode != "sampled" or sc.plant.integrator != "rk4" or sc.wob_schedule:
-        raise ConfigError("the batched engine mirrors sampled control with rk4 and constant WOB")
+    if wob.shape != vd.shape or wob.size == 0:
+        raise ConfigError(f"wob has {wob.size} lanes, vd {vd.size}: must be equal and >= 1")
+    if sc.control_mode != "sampled" or sc.plant.integrator not in BATCHED_METHODS \
+            or sc.wob_schedule:
+        raise ConfigError(
+            f"scenario {sc.name!r}: the batched engine runs sampled control with "
+            f"{', '.join(BATCHED_METHODS)} and a constant WOB (control_mode = "
+            f"{sc.control_mode!r}, integrator = {sc.plant.integrator!r}, "
+            f"{len(sc.wob_schedule)} WOB steps)"
+        )
     pub_ns, ctrl_ns = s_to_ns(sc.plant.publish_period), s_to_ns(sc.control_period)
     end_ns = s_to_ns(sc.duration)
     if pub_ns != ctrl_ns or end_ns % pub_ns:
-        raise ConfigError("the batched engine needs publish_period == control_period, "
-                          "dividing the duration")
+        raise ConfigError(
+            f"scenario {sc.name!r}: the batched engine needs publish_period == control_period "
+            f"({sc.plant.publish_period!r} s, {sc.control_period!r} s), dividing the duration "
+            f"({sc.duration!r} s)"
+        )
     lanes = wob.size
     model = sc.plant.model()
     nd = model.n
-    rk = _Rk4(model, wob)
-    scalar = HybridStepper(model, [0.0] * (2 * nd), wob=1.0, max_step=sc.plant.physics_step,
-                           method="rk4")
-    ctrl = _lanes(sc.controller.build(), vd)
+    stepper = BatchedStepper(model, np.zeros((lanes, 2 * nd)), wob=wob,
+                             max_step=sc.plant.physics_step, method=sc.plant.integrator)
+    ctrl = sc.controller.build_lanes(vd)
+    # The surface torque sub reads the first section's torque, as in simulate's sampled runs.
     coupling = (model.chain.stiffness[0], model.chain.damping[0])
-    x = np.zeros((lanes, 2 * nd))
-    mode = np.array([classify_mode([0.0] * (2 * nd), float(w), model) for w in wob])
-    ts = model.friction.mu_static * wob * model.chain.bit_radius
-    kb, cb = model.chain.stiffness[-1], model.chain.damping[-1]
     n_samples = end_ns // pub_ns + 1
-    t_grid = ns_to_s_array(np.arange(n_samples, dtype=np.int64) * pub_ns)
-    dt = float(np.mean(np.diff(t_grid))) if n_samples > 1 else 1.0
-    m_sev = min(round(SEVERITY_WINDOW_S / dt), n_samples - 1)
-    final = t_grid >= t_grid[-1] - FINAL_WINDOW_S
-    first_tail = min(n_samples - 1 - m_sev, int(np.flatnonzero(final)[0]))
-    tail = np.empty((lanes, n_samples - first_tail))
+    t = ns_to_s_array(np.arange(n_samples, dtype=np.int64) * pub_ns)
+    sev_w = min(SEVERITY_WINDOW_S, sc.duration)
+    fin_w = min(FINAL_WINDOW_S, sc.duration)
+    # Keep the samples the trailing windows can reach (one spare against time rounding).
+    first = max(0, int(np.searchsorted(t, t[-1] - max(sev_w, fin_w))) - 1)
+    bit = np.empty((lanes, n_samples - first))
+    table = np.empty_like(bit)
+    # peak_torque over the whole run without keeping the run: a running maximum (max is
+    # exact, so it is the same float as metrics.peak_torque of the samples).
     peak = np.zeros(lanes)
-    events = np.zeros(lanes, dtype=np.int64)
-    t_prev = 0.0
-    for kk in range(n_samples):
-        t = ns_to_s(kk * pub_ns)
-        u = ctrl.update(t, sc.control_period, Measurement.from_state(x, coupling))
-        u = np.broadcast_to(np.asarray(u, dtype=float), (lanes,)).copy()
-        if not np.all(np.isfinite(u)):
-            raise IntegrationError(f"non-finite table torque at t = {t:.9g} s")
+    for k in range(n_samples):
+        tk = ns_to_s(k * pub_ns)
+        x = stepper.x
+        u = ctrl.update(tk, sc.control_period, Measurement.from_state(x, coupling))
+        u = np.asarray(u, dtype=float)
+        if u.shape != (lanes,):  # a law without feedback (constant) gives one torque for all
+            u = np.broadcast_to(u, (lanes,))
+        if not np.isfinite(u).all():
+            bad = np.flatnonzero(~np.isfinite(u)).tolist()
+            raise IntegrationError(f"non-finite table torque at t = {tk:.9g} s in lanes {bad}")
         np.maximum(peak, np.abs(u), out=peak)
-        if kk >= first_tail:
-            tail[:, kk - first_tail] = x[:, -1]
-        if kk + 1 == n_samples:
-            break
-        t_end = ns_to_s((kk + 1) * pub_ns)
-        span = t_end - t_prev
-        nb = max(1, math.ceil(span / sc.plant.physics_step - 1e-9))
-        h = span / nb
-        for _ in range(nb):
-            stick = mode == STICK
-            x1 = rk.step(x, h, u, mode.astype(float), stick)
-            tr = kb * (x1[:, nd - 2] - x1[:, nd - 1]) + cb * (x1[:, 2 * nd - 2] - x1[:, 2 * nd - 1])
-            g = np.where(stick, np.abs(tr) - ts, -mode * x1[:, -1])
-            ok = (g < 0.0) | ((g == 0.0) & stick)
-            x1[stick & ok, -1] = 0.0
-            for i in np.flatnonzero(~ok):  # an event inside the step: the scalar path
-                scalar.t, scalar.x, scalar.mode = t_prev, x[i].tolist(), int(mode[i])
-                scalar._one_step(h, held(u[i]), float(wob[i]))
-                x1[i] = scalar.x
-                mode[i] = scalar.mode
-                events[i] += 1
-            x = x1
-        t_prev = t_end
-    if not np.all(np.isfinite(x)):
-        raise IntegrationError("a lane's state became non-finite")
-    w = tail[:, -(m_sev + 1):]
-    w_mean = np.sum(0.5 * (w[:, 1:] + w[:, :-1]), axis=1) / m_sev
-    sev = np.full(lanes, np.inf)
-    pos = w_mean > 0
-    sev[pos] = (w.max(axis=1)[pos] - w.min(axis=1)[pos]) / (2.0 * w_mean[pos])
-    nf = int(final.sum())
-    ss = vd - np.array([np.mean(row) for row in tail[:, -nf:]])
-    return BatchResult(wob, vd, sev, ss, peak, events)
+        if k >= first:
+            bit[:, k - first] = x[:, -1]
+            table[:, k - first] = x[:, nd]
+        if k + 1 < n_samples:
+            stepper.advance(ns_to_s((k + 1) * pub_ns), u)
+    tail = t[first:]
+    severity = metrics.severity_series(tail, bit, sev_w)[1][:, -1]
+    w_bit = metrics.trailing_mean(tail, bit, fin_w)
+    w_table = metrics.trailing_mean(tail, table, fin_w)
+    return BatchResult(wob, vd, severity, vd - w_bit, peak, stepper.n_events.copy(),
+                       w_table, w_bit)
 
 
 def with_duration(sc: Scenario, duration: float) -> Scenario:
