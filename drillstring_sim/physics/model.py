@@ -33,7 +33,6 @@ from drillstring_sim.physics.friction import (
     FrictionParams,
     SlipCoefficient,
     get_friction_law,
-    slip_coefficients,
 )
 from drillstring_sim.physics.params import ChainParams
 
@@ -70,9 +69,11 @@ class DrillStringModel:
         """Break-away torque ``T_s = μs · WOB · Rb``, N·m."""
         return self.friction.mu_static * wob * self.chain.bit_radius
 
-    def slip_torque(self, omega_bit: float, wob: float) -> float:
-        """Magnitude of the sliding friction torque ``μ(|ω_b|) · WOB · Rb``, N·m."""
-        return self.slip_coefficient(abs(omega_bit), self.friction) * wob * self.chain.bit_radius
+    def slip_torque(self, omega_bit: float, wob: float, xp=math) -> float:
+        """Magnitude of the sliding friction torque ``μ(|ω_b|) · WOB · Rb``, N·m (arrays of
+        lanes with ``xp`` = numpy, see ``drillstring_sim.physics.friction``)."""
+        return (self.slip_coefficient(abs(omega_bit), self.friction, xp) * wob
+                * self.chain.bit_radius)
 
 
 def pack(phi: Sequence[float], omega: Sequence[float]) -> list[float]:
@@ -100,36 +101,30 @@ def bit_torque(x: State, wob: float, mode: int, model: DrillStringModel) -> floa
     """Rock-bit torque ``T_b`` acting against the bit (paper eq. 2), N·m.
 
     Stuck: the rock holds the bit, ``T_b = T_r``. Sliding: ``μ(|ω_b|) WOB Rb`` in the
-    mode's direction (at the instant of break-away ω_b = 0 and this is ``T_s``).
+    mode's direction (at the instant of break-away ω_b = 0 and this is ``T_s``). Lanes
+    (``mode`` an array, see the module docstring): one torque per lane.
     """
+    if isinstance(mode, np.ndarray):
+        return np.where(mode == STICK, reaction_torque(x, model),
+                        mode * model.slip_torque(x[-1], wob, np))
     if mode == STICK:
         return reaction_torque(x, model)
     return mode * model.slip_torque(x[-1], wob)
 
 
 def bit_torques(x: np.ndarray, wob, mode: np.ndarray, model: DrillStringModel) -> np.ndarray:
-    """:func:`bit_torque` on many samples at once, N·m.
+    """:func:`bit_torque` on many samples at once (its lanes form), N·m.
 
     Parameters
     ----------
     x : (k, 2N) array
-        States.
+        States, one row per sample.
     wob : float or (k,) array, N
     mode : (k,) int array
     model : DrillStringModel
     """
-    x = np.asarray(x, dtype=float)
-    mode = np.asarray(mode)
-    n = model.n
-    c = model.chain
-    row = np.zeros(2 * n)
-    row[n - 2], row[n - 1] = c.stiffness[-1], -c.stiffness[-1]
-    row[2 * n - 2], row[2 * n - 1] = c.damping[-1], -c.damping[-1]
-    stuck = x @ row  # T_r: what the rock holds
-    mu = slip_coefficients(model.friction_law, np.abs(x[:, -1]), model.friction)
-    mu *= np.asarray(wob, dtype=float) * c.bit_radius
-    mu *= mode
-    return np.where(mode == STICK, stuck, mu)
+    return bit_torque(np.asarray(x, dtype=float).T, np.asarray(wob, dtype=float),
+                      np.asarray(mode), model)
 
 
 def classify_mode(x: State, wob: float, model: DrillStringModel) -> int:

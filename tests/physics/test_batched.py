@@ -23,6 +23,8 @@ from drillstring_sim.physics.model import (
     SLIP_POS,
     STICK,
     DrillStringModel,
+    bit_torque,
+    bit_torques,
     event_free,
     event_value,
     reaction_torque,
@@ -209,6 +211,17 @@ def test_friction_laws_have_one_formula_for_floats_and_arrays(law):
     # math.exp: at most one unit in the last place of exp, so ~1e-16 relative
     np.testing.assert_allclose(arr, scalar, rtol=4e-16, atol=0.0)
     assert arr[0] == pytest.approx(0.75 if law == "karnopp_stribeck" else 0.4, abs=1e-15)
+
+
+@pytest.mark.parametrize("law", sorted(FRICTION_LAWS))
+def test_bit_torques_are_bit_torque_per_sample(law):
+    model = DrillStringModel(chain(3), paper_friction(), law)
+    x, mode, _, wob = _lane_setup(3, 50, seed=3)
+    with numpy_exp():
+        got = bit_torques(x.T, wob, mode.astype(np.int8), model)
+        want = [bit_torque(x[:, i].tolist(), float(wob[i]), int(mode[i]), model)
+                for i in range(50)]
+    assert got.tolist() == want and got.shape == (50,)
 
 
 def test_event_free_rule():
