@@ -1,4 +1,5 @@
-"""Pure physics: parameters, friction laws, the chain's equations of motion, the hybrid stepper.
+"""Pure physics: parameters, friction laws, the chain's equations of motion, the hybrid stepper
+and its batched lanes (``batched``).
 
 Nothing in this package does I/O, reads a clock or knows about ROS.
 """
