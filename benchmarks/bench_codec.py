@@ -1,19 +1,25 @@
-"""Benchmark: does the hand-written XCDR1 codec earn its lines against rosbags and cyclonedds?
+"""Benchmark: the transports' codec (rosbags' serialisers, msgs classes kept) and the bulk encoder.
 
 Side by side in one run, for every message type the rig sends, µs per message for three
 paths, each given the values the rig has at hand (a plant sample of the 500 s Fig. 3 run):
 
 * ``ours``: build the :mod:`drillstring_common.ros.msgs` object as the node does, then
-  :func:`drillstring_common.ros.codec.encode` (what the DDS and rclpy backends call; types without
-  a hand-written encoder go on to cyclonedds there); decode with :func:`codec.decode`;
+  :func:`drillstring_common.ros.codec.encode` (what the DDS and rclpy backends call: rosbags'
+  generated serialiser of the project's type store, after :func:`codec.to_rosbags`); decode
+  with :func:`codec.decode` (rosbags' deserialiser, then :func:`codec.from_rosbags` back to the
+  msgs classes);
 * ``rosbags``: build rosbags' own message objects (``get_typestore(Stores.ROS2_JAZZY)``, float
   sequences as numpy arrays, as its serializer requires), then ``serialize_cdr``; decode with
   ``deserialize_cdr``;
 * ``cyclonedds``: build the same :mod:`msgs` object, then its ``IdlStruct.serialize`` (XCDR1,
-  little endian); decode with the class's ``deserialize``.
+  little endian); decode with the class's ``deserialize`` (what :func:`msgs.encode` /
+  :func:`msgs.decode`, the tests' reference, run).
 
 Columns: build (the message objects alone), encode (serialize a built object), build+encode
-(what a publisher pays), decode. The rig's 10 ms cycle then costs, per backend, the plant's
+(what a publisher pays), decode. ``ours`` differs from ``rosbags`` by the conversions that keep
+the msgs classes on the node side; those are also timed alone (``to_rosbags`` of a built
+message, ``from_rosbags`` of a decoded one), per message and per cycle. The rig's 10 ms cycle
+then costs, per backend, the plant's
 JointState and two Float64 out and one Float64 in, the controller's JointState in and Float64
 and Float64MultiArray out; the measurement-to-command path is JointState encode + decode and
 Float64 encode + decode.
@@ -49,7 +55,7 @@ import numpy as np
 from cyclonedds.idl._support import Endianness
 from rosbags.typesys import Stores, get_typestore
 
-from drillstring_common.ros import codec, msgs
+from drillstring_common.ros import codec, msgs, typesupport
 from drillstring_common.timebase import ns_to_stamp, s_to_ns, s_to_ns_array
 from drillstring_sim.bag.result_bag import BLOCK_ROWS
 from drillstring_sim.joint_states import efforts, efforts_array, joint_state
@@ -279,6 +285,10 @@ def bench_messages(values: dict[str, object], repeats: int) -> dict:
                 cases[(tn, p, "encode")] = lambda e=enc, m=built: e(m)
                 cases[(tn, p, "build+encode")] = lambda e=enc, b=build, tn=tn, v=v: e(b(tn, v))
             cases[(tn, p, "decode")] = lambda p=p, tn=tn, d=data: decode(p, tn, d)
+            if p == "ours":  # the conversions alone (rosbags objects of the project's store)
+                wire = typesupport.typestore().deserialize_cdr(data, tn)
+                cases[(tn, p, "to_rosbags")] = lambda m=built: codec.to_rosbags(m)
+                cases[(tn, p, "from_rosbags")] = lambda tn=tn, w=wire: codec.from_rosbags(tn, w)
     return time_all(cases, repeats)
 
 
@@ -340,11 +350,17 @@ CYCLE = ((JS, "build+encode", 1), (F64, "build+encode", 3), (F64MA, "build+encod
 PATH_LATENCY = ((JS, "build+encode"), (JS, "decode"), (F64, "build+encode"), (F64, "decode"))
 
 
+#: The conversion inside each operation of ``ours``.
+BRIDGE = {"build+encode": "to_rosbags", "decode": "from_rosbags"}
+
+
 def summarise(us: dict, sizes: dict, bulk: dict) -> dict:
     cycle = {p: sum(us[(tn, p, op)] * c for tn, op, c in CYCLE) for p in PATHS}
     path = {p: sum(us[(tn, p, op)] for tn, op in PATH_LATENCY) for p in PATHS}
+    bridge = sum(us[(tn, "ours", BRIDGE[op])] * c for tn, op, c in CYCLE)
     return {"us": {f"{tn}|{p}|{op}": round(v, 3) for (tn, p, op), v in us.items()},
-            "bytes": sizes, "cycle_us": cycle, "path_us": path, "bulk": bulk}
+            "bytes": sizes, "cycle_us": cycle, "path_us": path, "bridge_cycle_us": bridge,
+            "bulk": bulk}
 
 
 def report(s: dict, checked: int) -> None:
@@ -361,14 +377,20 @@ def report(s: dict, checked: int) -> None:
             label = f"{SHORT[tn]} ({s['bytes'][tn]} B)" if i == 0 else ""
             print(f"{label:36} {p:11} {us[(tn, p, 'build')]:7.2f} {us[(tn, p, 'encode')]:7.2f} "
                   f"{be:9.2f} {de:7.2f} {r_be:8.2f}x {r_de:8.2f}x")
-    print("(ratios: this path's build+encode and decode time over ours; ours delegates to "
-          "cyclonedds for all types but JointState and Float64)")
+    print("(ratios: this path's build+encode and decode time over ours; ours is rosbags' "
+          "serialisers with the conversions below)")
+    print("\nthe conversions inside ours, µs per message (median):")
+    print(f"{'type':36} {'to_rosbags':>10} {'from_rosbags':>12}")
+    for tn in TYPES:
+        print(f"{SHORT[tn]:36} {us[(tn, 'ours', 'to_rosbags')]:10.2f} "
+              f"{us[(tn, 'ours', 'from_rosbags')]:12.2f}")
     c, pl = s["cycle_us"], s["path_us"]
     print("\nper 10 ms rig cycle (plant: JointState + 2 Float64 out, torque in; controller: "
           "JointState in, torque + state out):")
     for p in PATHS:
         print(f"  {p:11} {c[p]:7.1f} µs = {c[p] / 100:.2f} % of a core at 100 Hz; "
               f"measurement-to-command path {pl[p]:6.1f} µs")
+    print(f"  (of ours: {s['bridge_cycle_us']:.1f} µs converting to and from the msgs classes)")
     b = s["bulk"]
     print(f"\nbulk: {b['messages']} JointStates of the 500 s run ({b['bytes'] / 1e6:.2f} MB), "
           "median s:")
@@ -378,48 +400,60 @@ def report(s: dict, checked: int) -> None:
 
 
 def codec_lines() -> dict[str, int]:
-    """Lines of codec.py: all, and the bulk-encoding section (between its section comments)."""
+    """Lines of codec.py: all, and the bulk-encoding section (its section comment to the next
+    one, or to the end)."""
     text = Path(codec.__file__).read_text().splitlines()
-    marks = [i for i, line in enumerate(text) if line.startswith("# --- ")]
+    marks = [i for i, line in enumerate(text) if line.startswith("# --- ")] + [len(text)]
     bulk = next((b - a for a, b in itertools.pairwise(marks) if "bulk" in text[a]), 0)
     return {"all": len(text), "bulk": bulk, "per_message": len(text) - bulk}
 
 
+def _than(ratio: float, other: str) -> str:
+    """Ours against ``other``, whose time is ``ratio`` times ours: "2.3x faster than X",
+    "1.4x slower than X" or "as fast as X" (within 5 %)."""
+    if ratio >= 1.05:
+        return f"{ratio:.1f}x faster than {other}"
+    if ratio <= 1 / 1.05:
+        return f"{1 / ratio:.1f}x slower than {other}"
+    return f"as fast as {other}"
+
+
 def verdict(s: dict, lines: dict[str, int]) -> str:
-    """The paragraph: ratios against each reference and what they say about the codec."""
+    """The paragraph: what the figures of this run say about the codec and the bulk encoder."""
     us = {tuple(k.split("|")): v for k, v in s["us"].items()}
 
     def r(tn, p, op):
         return us[(tn, p, op)] / us[(tn, "ours", op)]
 
     c, pl, b = s["cycle_us"], s["path_us"], s["bulk"]["seconds"]
+    bridge = s["bridge_cycle_us"]
     bulk_s = b["ours (JointStateLayout, blocks of 4096)"]
-    rb, cy = b["rosbags serialize_cdr loop"], b["cyclonedds loop"]
-    hot = [r(tn, "rosbags", op) for tn in (JS, F64) for op in ("build+encode", "decode")]
-    beats_rosbags = min(hot) > 1.2 and c["rosbags"] > 1.1 * c["ours"]
+    own, rb, cy = b["ours, per message"], b["rosbags serialize_cdr loop"], b["cyclonedds loop"]
+    rbo = "rosbags on its own objects"
     return (
-        f"Verdict: per message, the hand-written codec ({lines['per_message']} of codec.py's "
-        f"{lines['all']} lines) beats cyclonedds on its two types: JointState build+encode "
-        f"{r(JS, 'cyclonedds', 'build+encode'):.1f}x and decode "
-        f"{r(JS, 'cyclonedds', 'decode'):.1f}x faster, Float64 "
-        f"{r(F64, 'cyclonedds', 'build+encode'):.1f}x and {r(F64, 'cyclonedds', 'decode'):.1f}x; "
-        f"the rig's 10 ms cycle costs {c['ours']:.0f} µs against {c['cyclonedds']:.0f} µs "
-        f"(measurement-to-command path {pl['ours']:.0f} against {pl['cyclonedds']:.0f} µs). "
-        f"Against rosbags it {'does' if beats_rosbags else 'does not'} earn those lines: "
-        f"rosbags (building its own objects) takes {r(JS, 'rosbags', 'build+encode'):.2f}x our "
-        f"time to build and encode a JointState and {r(JS, 'rosbags', 'decode'):.2f}x to decode "
-        f"one, {r(F64, 'rosbags', 'build+encode'):.2f}x and {r(F64, 'rosbags', 'decode'):.2f}x "
-        f"on Float64, and on the types the codec leaves to cyclonedds it is "
-        f"{1 / r(F64MA, 'rosbags', 'build+encode'):.1f}x (Float64MultiArray, the controller "
-        f"state at 100 Hz), {1 / r(CLOCK, 'rosbags', 'build+encode'):.1f}x (Clock) and "
-        f"{1 / r(DIAG, 'rosbags', 'build+encode'):.1f}x (DiagnosticArray) faster than it, so a "
-        f"rosbags-backed cycle costs {c['rosbags']:.0f} µs against our {c['ours']:.0f} µs "
-        f"(path {pl['rosbags']:.0f} against {pl['ours']:.0f} µs); none is more than "
-        f"{max(c.values()) / 100:.2f} % of a core at 100 Hz. The bulk encoder "
-        f"({lines['bulk']} lines) does earn its lines: the 50001 JointStates of a 500 s run in "
-        f"{bulk_s * 1e3:.1f} ms against {rb:.2f} s for a loop of rosbags serialize_cdr "
-        f"({rb / bulk_s:.0f}x) and {cy:.2f} s for cyclonedds ({cy / bulk_s:.0f}x). Every path "
-        "gave identical bytes."
+        f"Verdict: ours (rosbags' generated serialisers, msgs classes kept; {lines['per_message']}"
+        f" of codec.py's {lines['all']} lines) costs {c['ours']:.0f} µs per rig cycle, "
+        f"{_than(c['cyclonedds'] / c['ours'], 'cyclonedds')} ({c['cyclonedds']:.0f} µs) and "
+        f"{_than(c['rosbags'] / c['ours'], rbo)} ({c['rosbags']:.0f} µs); the "
+        f"measurement-to-command path {pl['ours']:.0f} µs against {pl['cyclonedds']:.0f} and "
+        f"{pl['rosbags']:.0f} µs. Converting to and from the msgs classes takes {bridge:.1f} µs "
+        f"of the cycle ({bridge / c['ours']:.0%}). Per message ours is "
+        f"{_than(r(JS, 'rosbags', 'build+encode'), rbo)} to build and encode a JointState "
+        f"(whose numpy arrays the caller builds there) and "
+        f"{_than(r(JS, 'rosbags', 'decode'), 'it')} to decode one, "
+        f"{_than(r(F64, 'rosbags', 'build+encode'), 'it')} and "
+        f"{_than(r(F64, 'rosbags', 'decode'), 'it')} on Float64; against cyclonedds it is "
+        f"{_than(r(JS, 'cyclonedds', 'build+encode'), 'it')} on a JointState build+encode, "
+        f"{_than(r(JS, 'cyclonedds', 'decode'), 'it')} on its decode, "
+        f"{_than(r(F64MA, 'cyclonedds', 'build+encode'), 'it')} on the controller state "
+        f"(Float64MultiArray) and {_than(r(DIAG, 'cyclonedds', 'build+encode'), 'it')} on "
+        f"DiagnosticArray. No path takes more than {max(c.values()) / 100:.2f} % of a core at "
+        f"100 Hz. The bulk encoder ({lines['bulk']} lines) "
+        f"{'earns' if min(own, rb) > 5 * bulk_s else 'does not earn'} its lines (5x or more "
+        f"against every per-message loop): the 50001 JointStates of a 500 s run in "
+        f"{bulk_s * 1e3:.1f} ms against {own:.2f} s for a loop of codec.encode "
+        f"({own / bulk_s:.0f}x), {rb:.2f} s for rosbags serialize_cdr ({rb / bulk_s:.0f}x) and "
+        f"{cy:.2f} s for cyclonedds ({cy / bulk_s:.0f}x). Every path gave identical bytes."
     )
 
 

@@ -117,6 +117,7 @@ class RclpyPublisher(Publisher):
         self.type_name, self.qos = type_name, qos
         self._node = node
         self._cls = msgs.message_class(type_name)
+        codec.prepare(type_name)
         self._pub = node._rcl.create_publisher(type_support(type_name), topic, rclpy_qos(qos))
         self.topic = self._pub.topic_name  # after --ros-args remapping
         self._closed = False
@@ -179,6 +180,8 @@ class RclpySubscription(Subscription):
         self._node = node
         self._callback = callback
         self._mode, self._raw = mode, raw
+        if not raw:
+            codec.prepare(type_name)
         self._newest = -1
         self._seen: set[tuple[int, int]] = set()
         self._subs: list[Any] = []

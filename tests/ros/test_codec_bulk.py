@@ -1,9 +1,10 @@
 """The bulk XCDR1 encoders (whole arrays of samples) against the one-message encoders.
 
 Row ``k`` of :class:`codec.JointStateLayout` / :func:`codec.encode_float64_array` must be byte
-for byte the message ``k`` encoded alone by :func:`codec.encode` and by cyclonedds
-(:func:`msgs.encode`, the reference), for any names (lengths change the padding), stamps
-(negative times too) and doubles (NaN, -0.0, inf: bits are copied, not values).
+for byte the message ``k`` encoded alone by :func:`codec.encode` (rosbags' generated
+serialiser) and by cyclonedds (:func:`msgs.encode`, the reference), for any names (lengths
+change the padding), stamps (negative times too) and doubles (NaN, -0.0, inf: bits are
+copied, not values).
 """
 
 from __future__ import annotations

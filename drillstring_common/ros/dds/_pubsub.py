@@ -44,6 +44,7 @@ class DdsPublisher(Publisher):
         self.topic, self.type_name, self.qos = topic, type_name, qos
         self._node = node
         self._cls = msgs.message_class(type_name)
+        codec.prepare(type_name)
         transport = node._transport
         dds_topic = transport._topic(names.dds_topic_name(topic), type_name)
         try:
@@ -55,7 +56,6 @@ class DdsPublisher(Publisher):
         self._closed = False
 
     def _send(self, msg: Any) -> None:
-        # codec: the project's own XCDR1 encoder for the hot types, cyclonedds' for the rest
         write_raw(self._writer._ref, codec.encode(msg))
 
     def publish_raw(self, data: bytes) -> None:
@@ -132,6 +132,8 @@ class DdsSubscription(Subscription):
         self._node = node
         self._callback = callback
         self._raw = raw
+        if not raw:
+            codec.prepare(type_name)
         self._logged_malformed = False
         self._any = node._transport._any_state
         self._readers = self._make_readers(node._transport)
