@@ -400,12 +400,15 @@ def report(s: dict, checked: int) -> None:
 
 
 def codec_lines() -> dict[str, int]:
-    """Lines of codec.py: all, and the bulk-encoding section (its section comment to the next
-    one, or to the end)."""
+    """Lines of the codec: all (codec.py and its _rosbags_plans.py), and codec.py's bulk-encoding
+    section (its section comment to the next one, or to the end)."""
+    from drillstring_common.ros import _rosbags_plans
+
     text = Path(codec.__file__).read_text().splitlines()
     marks = [i for i, line in enumerate(text) if line.startswith("# --- ")] + [len(text)]
     bulk = next((b - a for a, b in itertools.pairwise(marks) if "bulk" in text[a]), 0)
-    return {"all": len(text), "bulk": bulk, "per_message": len(text) - bulk}
+    total = len(text) + len(Path(_rosbags_plans.__file__).read_text().splitlines())
+    return {"all": total, "bulk": bulk, "per_message": total - bulk}
 
 
 def _than(ratio: float, other: str) -> str:
@@ -432,7 +435,7 @@ def verdict(s: dict, lines: dict[str, int]) -> str:
     rbo = "rosbags on its own objects"
     return (
         f"Verdict: ours (rosbags' generated serialisers, msgs classes kept; {lines['per_message']}"
-        f" of codec.py's {lines['all']} lines) costs {c['ours']:.0f} µs per rig cycle, "
+        f" of the codec's {lines['all']} lines) costs {c['ours']:.0f} µs per rig cycle, "
         f"{_than(c['cyclonedds'] / c['ours'], 'cyclonedds')} ({c['cyclonedds']:.0f} µs) and "
         f"{_than(c['rosbags'] / c['ours'], rbo)} ({c['rosbags']:.0f} µs); the "
         f"measurement-to-command path {pl['ours']:.0f} µs against {pl['cyclonedds']:.0f} and "

@@ -1,30 +1,32 @@
 """The transports' message codec: rosbags' generated (de)serialisers, the rig's message classes.
 
 :func:`encode` / :func:`decode` (what the DDS and rclpy backends call for every sample) run the
-classic CDR (XCDR1) functions ``rosbags`` generates from each type's definition, through the
+classic CDR (XCDR1) functions ``rosbags`` generates from each type's definition, in the
 project's one type store (:func:`drillstring_common.ros.typesupport.typestore`), for every
-type. Node code keeps the :mod:`drillstring_common.ros.msgs` classes on both sides: rosbags'
+type. Node code keeps the :mod:`drillstring_common.ros.msgs` classes on both sides. rosbags'
 serialiser reads fields by attribute, so a message goes in as it is, except that numeric
-sequences must be contiguous numpy arrays of the field's dtype (and a ``byte`` is signed in
-rosbags' store, an octet in ours); :func:`to_rosbags` converts those fields, checking them as
-cyclonedds does. rosbags decodes to its own dataclasses with numpy arrays; :func:`from_rosbags`
-turns them into the ``msgs`` classes with lists, so a subscriber gets exactly what
-:func:`msgs.decode` gives. Both conversions are built once per type from
-:func:`~drillstring_common.ros.typesupport.fields`. tests/ros/test_codec.py checks the bytes
-and the decoded messages against cyclonedds (:func:`msgs.encode` / :func:`msgs.decode`, the
-reference) for every type the rig uses.
+sequences must be numpy arrays of the field's dtype and a ``byte`` is signed in rosbags' store
+(an octet 0..255 in ours): :func:`to_rosbags` converts those fields, checking values and bounds
+as cyclonedds does. :func:`from_rosbags` turns rosbags' dataclasses (numpy arrays) into the
+msgs classes (lists): a subscriber gets what :func:`msgs.decode` gives. Both are built once per
+type from :func:`~drillstring_common.ros.typesupport.fields`; tests/ros/test_codec.py checks
+them against cyclonedds (:func:`msgs.encode` / :func:`msgs.decode`, the reference) for every
+type the rig uses.
 
-Why rosbags and not a codec of our own: ``benchmarks/bench_codec.py`` timed the hand-written
-JointState/Float64 codec this module held before against rosbags and cyclonedds. A rig cycle
-(plant and controller, 10 ms) cost 84 µs with it, 61 µs with rosbags and 194 µs with cyclonedds
-(rosbags was 2.8x to 3.7x faster on the types it left to cyclonedds, and within 0.6x to 2.2x
-of it on its own two), so 237 hand-written lines did not earn their keep. With rosbags and
-the conversions above the cycle costs {CYCLE} (bench_codec.py, {DATE}).
+Why no codec of our own (``benchmarks/bench_codec.py``, 2 shared cores, noisy: ratios within
+a run are the figures to trust). The hand-written JointState/Float64 codec this module held
+made a rig cycle's messages (plant and controller, 10 ms, building them included) cost 1.37x
+to 1.43x what rosbags on its own objects costs (84 against 61 µs); with rosbags and the
+conversions it is 1.31x to 1.40x (37 against 26 µs, cyclonedds 81 µs), the conversions being
+6 to 10 µs of it. Per message, timed in one process (min of 30): the hand-written JointState
+encoder was 2x faster (4.2 against 8.2 µs), its decoder 1.1x (7.9 against 8.6 µs); rosbags is
+2.6x faster than the cyclonedds fallback it had for the other types (Float64MultiArray encode
+11.4 against 4.3 µs). Same cost per cycle, every type one generated path, no wire code here.
 
 An offline bag knows all its samples up front: :class:`JointStateLayout` and
 :func:`encode_float64_array` encode whole arrays of them at once with numpy, row ``k`` byte for
-byte :func:`encode` of the ``k``-th message. That does earn its lines: the 50001 JointStates
-of a 500 s run take {BULK}.
+byte :func:`encode` of the ``k``-th message. That does earn its lines: the 50001 JointStates of
+a 500 s run in 7 to 18 ms, 82x to 50x faster than a loop of rosbags' ``serialize_cdr``.
 
 Layout reminders (OMG XCDR1, the ROS 2 wire format): a 4-byte encapsulation header
 (``00 01`` little endian, ``00 00`` big endian, two option bytes), then the body, every
@@ -35,190 +37,14 @@ the elements (doubles aligned to 8).
 
 from __future__ import annotations
 
-import array
 import struct
-from collections.abc import Callable
-from functools import cache
-from operator import attrgetter
-from typing import Any, NamedTuple
+from typing import Any
 
 from drillstring_common.errors import ParameterError
-from drillstring_common.ros import cdr, typesupport
-
-
-@cache
-def _msgs():
-    """:mod:`drillstring_common.ros.msgs`, imported on first use: it pulls in cyclonedds (~90 ms),
-    which the bulk encoders (an offline bag) never need."""
-    from drillstring_common.ros import msgs
-
-    return msgs
-
+from drillstring_common.ros import _rosbags_plans as plans
+from drillstring_common.ros import cdr
 
 # --- one message at a time: rosbags' serialisers, the msgs classes on our side --------------
-
-#: ROS base type of a numeric sequence -> (``array.array`` code, numpy dtype) of its wire
-#: array. ``array.array`` checks each element as ``struct`` does (a float in an integer field,
-#: a value out of range, a string: errors), which ``numpy.asarray`` would convert silently.
-#: ``byte`` is an octet here and in the msgs classes; on the wire its bytes are the same.
-_NUMERIC: dict[str, tuple[str | None, str]] = {
-    "bool": (None, "bool"), "byte": ("B", "uint8"), "uint8": ("B", "uint8"),
-    "int8": ("b", "int8"), "int16": ("h", "int16"), "uint16": ("H", "uint16"),
-    "int32": ("i", "int32"), "uint32": ("I", "uint32"), "int64": ("q", "int64"),
-    "uint64": ("Q", "uint64"), "float32": ("f", "float32"), "float64": ("d", "float64"),
-}
-
-
-class _Plan(NamedTuple):
-    """How one type crosses between the msgs classes and rosbags' serialisers."""
-
-    type_name: str
-    store: Any
-    #: msgs object -> an object rosbags' serialiser takes; None: the message itself will do.
-    to_wire: Callable[[Any], Any] | None
-    #: rosbags object -> msgs object.
-    from_wire: Callable[[Any], Any]
-
-
-@cache
-def _serde_errors() -> tuple[type[BaseException], ...]:
-    """What rosbags and the conversions raise on a value that does not fit its ROS type."""
-    from rosbags.serde import SerdeError
-
-    return (SerdeError, struct.error, TypeError, AttributeError, ValueError, OverflowError)
-
-
-def _octet_to_wire(value: int) -> int:
-    # rosbags packs ROS ``byte`` as a signed char: the same octet, two's complement
-    if not 0 <= value <= 255:
-        raise ValueError(f"byte {value!r} outside 0..255")
-    return value - 256 if value > 127 else value
-
-
-def _octet_from_wire(value: int) -> int:
-    return value & 0xFF
-
-
-def _numbers(code: str | None, dtype_name: str) -> Callable[[Any], Any]:
-    """A numeric sequence (list, tuple, bytes, numpy array) -> 1-D contiguous numpy array."""
-    import numpy as np
-
-    dtype, frombuffer, ndarray = np.dtype(dtype_name), np.frombuffer, np.ndarray
-
-    def to_array(values: Any) -> Any:
-        if type(values) is ndarray:
-            if values.dtype == dtype and values.ndim == 1:
-                return np.ascontiguousarray(values)  # the array itself when it already is
-            values = values.tolist()  # another dtype or shape: checked element by element
-        elif type(values) is not list and isinstance(values, (bytes, bytearray, str)) \
-                and code != "B":
-            # array.array would take a bytes object as raw memory, and a str as characters
-            raise TypeError(f"{type(values).__name__} for a {dtype_name} sequence")
-        if code is None:
-            return np.array([bool(v) for v in values], dtype=dtype)
-        return frombuffer(array.array(code, values), dtype)  # positional: keywords cost 0.3 µs
-
-    return to_array
-
-
-def _bounded(convert: Callable[[Any], Any] | None, bound: int, what: str) -> Callable:
-    def check(value: Any) -> Any:
-        if len(value) > bound:
-            raise ValueError(f"{what} of length {len(value)} exceeds its bound {bound}")
-        return value if convert is None else convert(value)
-
-    return check
-
-
-def _each(convert: Callable[[Any], Any]) -> Callable[[Any], list]:
-    return lambda values: [convert(v) for v in values]
-
-
-def _field_to_wire(kind: Any, spec: Any) -> Callable[[Any], Any] | None:
-    """The conversion of one field's value for rosbags' serialiser (None: none needed)."""
-    from rosbags.typesys.base import Nodetype
-
-    if kind == Nodetype.BASE:
-        name, bound = spec
-        if name == "string":
-            return _bounded(None, bound, "string") if bound else None
-        return _octet_to_wire if name == "byte" else None
-    if kind == Nodetype.NAME:
-        return _plan(spec).to_wire
-    (sub_kind, sub_spec), size = spec
-    if sub_kind == Nodetype.BASE and sub_spec[0] != "string":
-        convert: Callable | None = _numbers(*_NUMERIC[sub_spec[0]])
-    else:
-        inner = _field_to_wire(sub_kind, sub_spec)
-        convert = None if inner is None else _each(inner)
-    if kind == Nodetype.SEQUENCE and size:
-        return _bounded(convert, size, "sequence")
-    return convert
-
-
-def _field_from_wire(kind: Any, spec: Any) -> Callable[[Any], Any] | None:
-    """The conversion of one decoded field's value to the msgs classes' (None: none needed)."""
-    import numpy as np
-    from rosbags.typesys.base import Nodetype
-
-    if kind == Nodetype.BASE:
-        return _octet_from_wire if spec[0] == "byte" else None
-    if kind == Nodetype.NAME:
-        return _plan(spec).from_wire
-    (sub_kind, sub_spec), _size = spec
-    if sub_kind != Nodetype.BASE:
-        return _each(_field_from_wire(sub_kind, sub_spec))
-    base = sub_spec[0]
-    if base == "string":
-        return None  # rosbags gives a list of str already
-    if kind == Nodetype.ARRAY and base in ("uint8", "byte"):
-        return np.ndarray.tobytes  # the msgs classes keep uint8[N] as bytes, as cyclonedds
-    if base == "byte":  # int8 in rosbags' store, octets 0..255 in ours
-        return lambda a: a.view(np.uint8).tolist()
-    return np.ndarray.tolist
-
-
-def _rebuild(cls: type, names: list[str],
-             converts: list[Callable[[Any], Any] | None]) -> Callable[[Any], Any]:
-    """``obj -> cls(*fields of obj in .msg order, each through its conversion if it has one)``."""
-    get = attrgetter(*names) if len(names) > 1 else (
-        (lambda o, n=names[0]: (getattr(o, n),)) if names else (lambda o: ()))
-    todo = [(i, f) for i, f in enumerate(converts) if f is not None]
-    if not todo:
-        return lambda obj: cls(*get(obj))
-
-    def rebuild(obj: Any) -> Any:
-        values = list(get(obj))
-        for i, convert in todo:
-            values[i] = convert(values[i])
-        return cls(*values)
-
-    return rebuild
-
-
-@cache
-def _plan(type_name: str) -> _Plan:
-    cls = _msgs().message_class(type_name)  # UnknownNameError for a type the rig does not use
-    store = typesupport.typestore()
-    store.get_msgdef(type_name)  # rosbags generates its functions now, not on the first sample
-    fields = typesupport.fields(type_name)[1]
-    names = [name for name, _desc in fields]
-    to_wire = [_field_to_wire(*desc) for _name, desc in fields]
-    return _Plan(
-        type_name, store,
-        _rebuild(store.types[type_name], names, to_wire) if any(to_wire) else None,
-        _rebuild(cls, names, [_field_from_wire(*desc) for _name, desc in fields]),
-    )
-
-
-_CLASS_PLANS: dict[type, _Plan] = {}
-
-
-def _plan_of(msg: Any) -> _Plan:
-    plan = _CLASS_PLANS.get(type(msg))
-    if plan is None:  # type_name_of: UnknownNameError for anything but a msgs message
-        plan = _CLASS_PLANS[type(msg)] = _plan(_msgs().type_name_of(msg))
-    return plan
 
 
 def prepare(type_name: str) -> None:
@@ -230,7 +56,7 @@ def prepare(type_name: str) -> None:
     UnknownNameError
         If ``type_name`` is not one of the rig's types.
     """
-    _plan(type_name)
+    plans.plan(type_name)
 
 
 def to_rosbags(msg: Any) -> Any:
@@ -245,12 +71,12 @@ def to_rosbags(msg: Any) -> Any:
     ParameterError
         If a converted field does not fit its ROS type.
     """
-    plan = _plan_of(msg)
+    plan = plans.plan_of(msg)
     if plan.to_wire is None:
         return msg
     try:
         return plan.to_wire(msg)
-    except _serde_errors() as exc:
+    except plans.serde_errors() as exc:
         raise ParameterError(_unencodable(msg, exc)) from exc
 
 
@@ -264,7 +90,7 @@ def from_rosbags(type_name: str, obj: Any) -> Any:
     UnknownNameError
         If ``type_name`` is not one of the rig's types.
     """
-    return _plan(type_name).from_wire(obj)
+    return plans.plan(type_name).from_wire(obj)
 
 
 def _unencodable(msg: Any, exc: BaseException) -> str:
@@ -283,16 +109,19 @@ def encode(msg: Any) -> bytes:
     ParameterError
         If a field does not fit its ROS type.
     """
-    plan = _plan_of(msg)
+    plan = plans.plan_of(msg)
     try:
         wire = msg if plan.to_wire is None else plan.to_wire(msg)
         return bytes(plan.store.serialize_cdr(wire, plan.type_name, little_endian=True))
-    except _serde_errors() as exc:
+    except plans.serde_errors() as exc:
         raise ParameterError(_unencodable(msg, exc)) from exc
 
 
 def decode(type_name: str, data: bytes | bytearray | memoryview) -> Any:
     """Classic CDR (either byte order, header included) to a message: :func:`msgs.decode`.
+
+    Up to 3 bytes after the message (alignment padding) are ignored; more is malformed
+    (rosbags' rule).
 
     Raises
     ------
@@ -301,10 +130,10 @@ def decode(type_name: str, data: bytes | bytearray | memoryview) -> Any:
     ParameterError
         If the data is not classic CDR or is truncated/malformed.
     """
-    plan = _plan(type_name)
+    plan = plans.plan(type_name)
     try:
         obj = plan.store.deserialize_cdr(data, type_name)
-    except _serde_errors() as exc:
+    except plans.serde_errors() as exc:
         # rosbags takes the headers cdr takes; cdr's error says which header it was
         cdr.byte_order(data, f"{type_name} data")
         raise ParameterError(
