@@ -13,20 +13,22 @@ type from :func:`~drillstring_common.ros.typesupport.fields`; tests/ros/test_cod
 them against cyclonedds (:func:`msgs.encode` / :func:`msgs.decode`, the reference) for every
 type the rig uses.
 
-Why no codec of our own (``benchmarks/bench_codec.py``, 2 shared cores, noisy: ratios within
-a run are the figures to trust). The hand-written JointState/Float64 codec this module held
-made a rig cycle's messages (plant and controller, 10 ms, building them included) cost 1.37x
-to 1.43x what rosbags on its own objects costs (84 against 61 µs); with rosbags and the
-conversions it is 1.31x to 1.40x (37 against 26 µs, cyclonedds 81 µs), the conversions being
-6 to 10 µs of it. Per message, timed in one process (min of 30): the hand-written JointState
-encoder was 2x faster (4.2 against 8.2 µs), its decoder 1.1x (7.9 against 8.6 µs); rosbags is
-2.6x faster than the cyclonedds fallback it had for the other types (Float64MultiArray encode
-11.4 against 4.3 µs). Same cost per cycle, every type one generated path, no wire code here.
+Why no codec of our own (``benchmarks/bench_codec.py``, run back to back on main's tree and on
+this one, 2 cores at load 2). With the hand-written JointState/Float64 codec this module held
+(cyclonedds for the other types), a rig cycle's messages (plant and controller, 10 ms, building
+them included) cost 31.6 µs, rosbags on its own objects 23.0 µs, cyclonedds 69.8 µs; with rosbags
+and the conversions they cost 33.9 µs (rosbags 27.8, cyclonedds 71.4 in that run), 6.3 µs of it
+converting. So about the same per cycle, and every type goes one generated way. What the
+hand-written code did better is the measurement-to-command path (JointState and Float64, encode
+and decode: 18.0 against 23.5 µs): timed in one process (min of 30) its JointState encoder took
+4.2 µs against 8.2, its decoder 7.9 against 8.6; in turn the controller state (Float64MultiArray)
+encodes in 4.3 µs against the cyclonedds fallback's 11.4. A few µs of a 10 ms period either way.
 
 An offline bag knows all its samples up front: :class:`JointStateLayout` and
 :func:`encode_float64_array` encode whole arrays of them at once with numpy, row ``k`` byte for
 byte :func:`encode` of the ``k``-th message. That does earn its lines: the 50001 JointStates of
-a 500 s run in 7 to 18 ms, 82x to 50x faster than a loop of rosbags' ``serialize_cdr``.
+a 500 s run in 6.8 ms, 60x faster than a loop of rosbags' ``serialize_cdr`` (0.41 s) and 103x
+than one of :func:`encode` (0.70 s).
 
 Layout reminders (OMG XCDR1, the ROS 2 wire format): a 4-byte encapsulation header
 (``00 01`` little endian, ``00 00`` big endian, two option bytes), then the body, every
