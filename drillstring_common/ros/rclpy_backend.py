@@ -33,7 +33,6 @@ from drillstring_common.ros.transport import (
     Client,
     Node,
     Publisher,
-    RawSample,
     Subscription,
     Transport,
     resolve_domain_id,
@@ -191,7 +190,6 @@ class RclpySubscription(Subscription):
         for p in profiles:
             self._add(p)
         self._closed = False
-        self._logged_malformed = False
 
     def _add(self, profile: QosProfile) -> None:
         made: list[Any] = []
@@ -240,17 +238,8 @@ class RclpySubscription(Subscription):
             self._seen.add(key)
             if len(self._seen) > 65536:  # a bounded memory of what both readers delivered
                 self._seen.clear()
-        try:
-            if self._raw:
-                cdr.byte_order(data, f"sample on {self.topic!r}")
-                msg = RawSample(bytes(data), source_ns)
-            else:
-                msg = codec.decode(self.type_name, data)
-        except ParameterError as exc:
-            self.invalid_count += 1
-            if not self._logged_malformed:
-                self._logged_malformed = True
-                _log.warning("dropping malformed sample on %s: %s", self.topic, exc)
+        msg = self._decode_or_drop(data, source_ns)
+        if msg is None:
             return
         self.received_count += 1
         self._node._transport._callbacks_run += 1

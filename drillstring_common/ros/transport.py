@@ -29,6 +29,7 @@ Examples
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 from abc import ABC, abstractmethod
@@ -39,6 +40,8 @@ from typing import Any, Literal
 from drillstring_common.errors import ParameterError, TransportError, UnknownNameError
 from drillstring_common.ros import names
 from drillstring_common.ros.parameters import OnChange, OnSet, ParameterSpec, Value
+
+_log = logging.getLogger(__name__)
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.ros_args import RosArgs
 
@@ -209,6 +212,27 @@ class Subscription(ABC):
     @abstractmethod
     def close(self) -> None:
         """Destroy the subscription; idempotent. No callback runs after it returns."""
+
+    #: Raw subscriptions hand the callback the CDR bytes (:class:`RawSample`), not a message.
+    _raw: bool = False
+    _logged_malformed: bool = False
+
+    def _decode_or_drop(self, data: bytes, source_ns: int) -> Any | None:
+        """What the callback gets for ``data``, or None: a malformed sample is counted in
+        ``invalid_count`` and logged once per subscription (both backends' one rule)."""
+        from drillstring_common.ros import cdr, codec
+
+        try:
+            if self._raw:
+                cdr.byte_order(data, f"sample on {self.topic!r}")
+                return RawSample(bytes(data), source_ns)
+            return codec.decode(self.type_name, data)
+        except ParameterError as exc:
+            self.invalid_count += 1
+            if not self._logged_malformed:
+                self._logged_malformed = True
+                _log.warning("dropping malformed sample on %s: %s", self.topic, exc)
+            return None
 
 
 class Service(ABC):

@@ -20,7 +20,7 @@ from drillstring_common.ros.dds._discovery import gid_of
 from drillstring_common.ros.dds._qos import endpoint_qos
 from drillstring_common.ros.dds._raw import take_raw, write_raw
 from drillstring_common.ros.qos import QosProfile
-from drillstring_common.ros.transport import Callback, Publisher, RawSample, Subscription
+from drillstring_common.ros.transport import Callback, Publisher, Subscription
 
 _log = logging.getLogger(__name__)
 #: Samples taken per reader per dispatch; the spin loop comes back for more.
@@ -134,7 +134,6 @@ class DdsSubscription(Subscription):
         self._raw = raw
         if not raw:
             codec.prepare(type_name)
-        self._logged_malformed = False
         self._any = node._transport._any_state
         self._readers = self._make_readers(node._transport)
         self.gids = [r.gid for r in self._readers]
@@ -161,17 +160,8 @@ class DdsSubscription(Subscription):
             if not valid:  # a writer unregistered/disposed: state change only, no data
                 self.invalid_count += 1
                 continue
-            try:
-                if self._raw:
-                    cdr.byte_order(data, f"sample on {self.topic!r}")
-                    msg = RawSample(data, source_ns)
-                else:
-                    msg = codec.decode(self.type_name, data)
-            except ParameterError as exc:
-                self.invalid_count += 1
-                if not self._logged_malformed:
-                    self._logged_malformed = True
-                    _log.warning("dropping malformed sample on %s: %s", self.topic, exc)
+            msg = self._decode_or_drop(data, source_ns)
+            if msg is None:
                 continue
             self.received_count += 1
             delivered += 1

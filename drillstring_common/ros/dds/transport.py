@@ -43,7 +43,6 @@ from drillstring_common.ros.dds._pubsub import (
     DdsPublisher,
     DdsSetpointSubscription,
     DdsSubscription,
-    RawSample,
     delete_entity,
 )
 from drillstring_common.ros.dds._qos import participant_qos, profile_of
@@ -58,7 +57,7 @@ from drillstring_common.ros.parameters import (
 )
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.ros_args import RosArgs
-from drillstring_common.ros.transport import Callback, Node, Transport, resolve_domain_id
+from drillstring_common.ros.transport import Callback, Node, RawSample, Transport, resolve_domain_id
 
 __all__ = ["DdsClient", "DdsNode", "DdsPublisher", "DdsService", "DdsSubscription", "DdsTransport",
            "RawSample"]
