@@ -15,7 +15,7 @@ breakpoint (control sample, publish time, WOB step) to the next through the
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -101,12 +101,13 @@ def _torques(law: TorqueInput, x: np.ndarray, k0: int, pub_ns: int) -> np.ndarra
 
 
 def _run_continuous(sc: Scenario, plant: Plant, rec: _Record, pts: list[int],
-                    pub_ns: int) -> None:
+                    pub_ns: int, progress: Callable[[float], None]) -> None:
     ctrl = sc.controller.build()  # fresh: no state from another run
     nd = plant.model.n
     wob_steps = {s_to_ns(t): w for t, w in sc.wob_schedule}
     for i, a in enumerate(pts):
         t = ns_to_s(a)
+        progress(t)
         if a in wob_steps:
             plant.set_wob(wob_steps[a])
         law = continuous_law(ctrl, t, nd)
@@ -152,13 +153,14 @@ def _grid_run(plant: Plant, stop: int, n: int, law: TorqueInput, rec: _Record, k
 
 
 def _run_sampled(sc: Scenario, plant: PlantModel, rec: _Record, pts: list[int], pub_ns: int,
-                 ctrl_ns: int) -> None:
+                 ctrl_ns: int, progress: Callable[[float], None]) -> None:
     ctrl = sc.controller.build()  # fresh: no state from another run
     wob_steps = {s_to_ns(t): w for t, w in sc.wob_schedule}
     held = plant.torque
     rec.effort = np.empty((len(rec.tb), len(plant.joint_names)))
     for i, a in enumerate(pts):
         t = ns_to_s(a)
+        progress(t)
         if a in wob_steps:
             plant.set_wob(wob_steps[a])
         before = held
@@ -178,7 +180,12 @@ def _run_sampled(sc: Scenario, plant: PlantModel, rec: _Record, pts: list[int], 
             plant.advance(ns_to_s(pts[i + 1]))
 
 
-def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
+def _no_progress(t: float) -> None:
+    pass
+
+
+def simulate(sc: Scenario, x0: Sequence[float] | None = None, *,
+             progress: Callable[[float], None] | None = None) -> SimResult:
     """Run a scenario from rest (or from ``x0``) and sample it on the publish grid.
 
     Parameters
@@ -186,6 +193,10 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
     sc : Scenario
     x0 : sequence of float, optional
         Initial state (rad, rad/s), default all zero (the paper's "start at rest").
+    progress : callable, optional
+        ``progress(t)`` with the sim time reached (s) at every boundary of the intervals the
+        run is cut into (in sampled mode every control sample; in continuous mode only the
+        controller switches and WOB steps), the end included.
 
     Returns
     -------
@@ -207,11 +218,12 @@ def simulate(sc: Scenario, x0: Sequence[float] | None = None) -> SimResult:
     n = end_ns // pub_ns + 1
     rec = _Record(n, 2 * nd)
     pts = _breakpoints(sc, end_ns, pub_ns, ctrl_ns)
+    progress = progress or _no_progress
     if sc.control_mode == "continuous":
-        _run_continuous(sc, plant, rec, pts, pub_ns)
+        _run_continuous(sc, plant, rec, pts, pub_ns, progress)
         rec.tb[:] = bit_torques(rec.x, rec.wob, rec.mode, plant.model)
     else:
-        _run_sampled(sc, plant, rec, pts, pub_ns, ctrl_ns)
+        _run_sampled(sc, plant, rec, pts, pub_ns, ctrl_ns, progress)
     counters = plant.counters()
     return SimResult(
         t=ns_to_s_array(np.arange(n, dtype=np.int64) * pub_ns),

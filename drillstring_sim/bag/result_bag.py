@@ -19,6 +19,7 @@ message, the reference it is tested against.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import IO
 
 import numpy as np
@@ -51,12 +52,14 @@ def write_result_bag(
     *,
     namespace: str = DEFAULT_NAMESPACE,
     block_rows: int = BLOCK_ROWS,
+    progress: Callable[[float], None] | None = None,
 ) -> int:
     """Write ``result`` as a bag; returns the number of messages written.
 
     The samples are encoded ``block_rows`` at a time (:mod:`drillstring_common.ros.codec`'s bulk
     encoders) and written as whole blocks (:class:`~drillstring_sim.bag.block_writer.BagBlockWriter`):
     message for message the bag :func:`write_result_bag_per_message` writes, chunked by size.
+    ``progress(t)``, if given, is called after each block with the sim time written up to (s).
     """
     if isinstance(block_rows, bool) or not isinstance(block_rows, int) or block_rows < 1:
         raise ParameterError(f"block_rows {block_rows!r}: must be an integer >= 1")
@@ -81,6 +84,8 @@ def write_result_bag(
                 topics[WOB]: codec.encode_float64_array(wob[a:b]),
             }
             bag.write_rows(t_ns, rows, present={topics[WOB]: _changed(wob, a, b)})
+            if progress is not None:
+                progress(float(t[b - 1]))
         return bag.message_count
 
 

@@ -12,11 +12,12 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from drillstring_common.cli import EXIT_OK, run_main
+from drillstring_common.progress import progress
 from drillstring_control import registry
 from drillstring_sim.maps.cli import STICK_SLIP_SSI, compute_map
 from drillstring_sim.maps.grid import parse_grid
@@ -37,6 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=200.0, help="map run length, s")
     p.add_argument("-o", "--output", default="compare.png", metavar="FIG.png")
     p.add_argument("--table", default="compare.csv", metavar="TABLE.csv")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="print nothing on success (and no progress bar); both files are written")
     return p
 
 
@@ -63,34 +66,46 @@ def _run(args: argparse.Namespace) -> int:
     fig = Figure(figsize=(10, 3.2 * len(laws)))
     axes = fig.subplots(len(laws), 2, squeeze=False)
     rows = []
-    for row, law in zip(axes, laws):
-        r3 = simulate(_scenario("fig3_pd", law))
-        r5 = simulate(_scenario("fig5_wob_steps", law))
-        mp = compute_map(law, wob, vd, args.duration)
-        rows.append({
-            "controller": law,
-            "map_share_no_stick_slip": float(np.mean(mp.severity <= STICK_SLIP_SSI)),
-            "fig3_ss_error_rad_s": metrics.steady_state_error(r3),
-            "fig3_peak_torque_Nm": metrics.peak_torque(r3),
-            "fig3_settling_s": metrics.settling_time(r3, 0.01, 33.0),
-            "fig5_ss_error_10kN_rad_s": metrics.steady_state_error(r5),
-            "fig5_peak_torque_Nm": metrics.peak_torque(r5),
-        })
-        row[0].plot(r5.t, r5.bit_speed, lw=0.8, label="bit")
-        row[0].plot(r5.t, r5.table_speed, lw=0.8, label="table")
-        row[0].set(title=f"{law}: fig5 (WOB 30→20→10 kN)", xlabel="t (s)", ylabel="speed (rad/s)")
-        row[0].legend(loc="lower right")
-        im = row[1].imshow(np.minimum(mp.severity, 2.0).reshape(wob.size, vd.size),
-                           origin="lower", aspect="auto", vmin=0.0, vmax=2.0,
-                           extent=[vd[0], vd[-1], wob[0] / 1e3, wob[-1] / 1e3])
-        fig.colorbar(im, ax=row[1], label="severity index")
-        row[1].set(title=f"{law}: stick-slip map", xlabel="vd (rad/s)", ylabel="WOB (kN)")
+    bar = progress(3 * len(laws), "compare", unit="runs", quiet=args.quiet)
+
+    def part(k: int, size: float) -> Callable[[float], None]:
+        """Progress within run ``k`` (three per law: fig3, fig5, the map) of size ``size``."""
+        return lambda x: bar.update_to(k + x / size)
+
+    with bar:
+        for i, (row, law) in enumerate(zip(axes, laws)):
+            s3, s5 = _scenario("fig3_pd", law), _scenario("fig5_wob_steps", law)
+            r3 = simulate(s3, progress=part(3 * i, s3.duration))
+            r5 = simulate(s5, progress=part(3 * i + 1, s5.duration))
+            mp = compute_map(law, wob, vd, args.duration,
+                             progress=part(3 * i + 2, wob.size * vd.size))
+            rows.append({
+                "controller": law,
+                "map_share_no_stick_slip": float(np.mean(mp.severity <= STICK_SLIP_SSI)),
+                "fig3_ss_error_rad_s": metrics.steady_state_error(r3),
+                "fig3_peak_torque_Nm": metrics.peak_torque(r3),
+                "fig3_settling_s": metrics.settling_time(r3, 0.01, 33.0),
+                "fig5_ss_error_10kN_rad_s": metrics.steady_state_error(r5),
+                "fig5_peak_torque_Nm": metrics.peak_torque(r5),
+            })
+            row[0].plot(r5.t, r5.bit_speed, lw=0.8, label="bit")
+            row[0].plot(r5.t, r5.table_speed, lw=0.8, label="table")
+            row[0].set(title=f"{law}: fig5 (WOB 30→20→10 kN)", xlabel="t (s)",
+                       ylabel="speed (rad/s)")
+            row[0].legend(loc="lower right")
+            im = row[1].imshow(np.minimum(mp.severity, 2.0).reshape(wob.size, vd.size),
+                               origin="lower", aspect="auto", vmin=0.0, vmax=2.0,
+                               extent=[vd[0], vd[-1], wob[0] / 1e3, wob[-1] / 1e3])
+            fig.colorbar(im, ax=row[1], label="severity index")
+            row[1].set(title=f"{law}: stick-slip map", xlabel="vd (rad/s)", ylabel="WOB (kN)")
     fig.tight_layout()
     fig.savefig(args.output, dpi=90)
     with open(args.table, "w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, FIELDS)
         w.writeheader()
         w.writerows(rows)
+    if args.quiet:
+        return EXIT_OK
     print(" | ".join(FIELDS))
     for r in rows:
         print(" | ".join(r["controller"] if k == "controller" else f"{r[k]:.4g}" for k in FIELDS))

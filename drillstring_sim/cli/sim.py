@@ -18,6 +18,7 @@ from dataclasses import replace
 
 from drillstring_common.cli import EXIT_OK, run_main, startup
 from drillstring_common.errors import ParameterError
+from drillstring_common.progress import progress
 from drillstring_sim.scenario import CONTROL_MODES, load_scenario
 
 PROG = "drillstring-sim"
@@ -36,7 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, metavar="S", help="run length, s")
     p.add_argument("--namespace", default="/drillstring", help="topic namespace in the bag")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="print nothing on success (and no progress bar)")
     return p
 
 
@@ -64,13 +66,17 @@ def _run(args: argparse.Namespace) -> int:
         if out:
             startup(lambda out=out: _check_writable(out))
     t0 = time.perf_counter()
-    result = simulate(sc)
+    # on a terminal, a run longer than half a second shows its sim time (erased when done)
+    with progress(sc.duration, sc.name, quiet=args.quiet) as bar:
+        result = simulate(sc, progress=bar.update_to)
     t_sim = time.perf_counter() - t0
     n_msgs = 0
     if args.output:
         from drillstring_sim.bag.result_bag import write_result_bag
 
-        n_msgs = write_result_bag(result, args.output, namespace=args.namespace)
+        with progress(sc.duration, f"{sc.name}: writing {args.output}", quiet=args.quiet) as bar:
+            n_msgs = write_result_bag(result, args.output, namespace=args.namespace,
+                                      progress=bar.update_to)
     if args.plot:
         from drillstring_sim.plotting import save_overview
 

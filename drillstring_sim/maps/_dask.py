@@ -5,9 +5,10 @@ from __future__ import annotations
 from drillstring_common.errors import ConfigError
 
 
-def run_chunks(sc, chunks, scheduler: str | None):
+def run_chunks(sc, chunks, scheduler: str | None, progress=None):
+    """The batches' results in order; ``progress(points)`` as each batch comes back."""
     try:
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise ConfigError("--engine dask needs dask[distributed] (pip install "
                           "'dask[distributed]')") from None
@@ -23,6 +24,12 @@ def run_chunks(sc, chunks, scheduler: str | None):
         client = Client(cluster)
     try:
         futures = [client.submit(run_batch, sc, w, v, pure=False) for w, v in chunks]
+        if progress is not None:
+            sizes = {f.key: w.size for f, (w, _) in zip(futures, chunks)}
+            done = 0
+            for f in as_completed(futures):
+                done += sizes[f.key]
+                progress(done)
         return client.gather(futures)
     finally:
         client.close()

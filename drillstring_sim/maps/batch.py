@@ -21,7 +21,7 @@ the Stribeck law (``drillstring_sim.physics.friction``); the tests compare to 1e
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -102,9 +102,11 @@ class BatchResult:
     final_bit_speed: np.ndarray
 
 
-def run_batch(sc: Scenario, wob, vd) -> BatchResult:
+def run_batch(sc: Scenario, wob, vd, progress: Callable[[float], None] | None = None,
+              ) -> BatchResult:
     """Run ``sc`` for every lane (``wob[i]``, ``vd[i]``) from rest and reduce each lane to
-    the map's figures.
+    the map's figures; ``progress(t)``, if given, with the sim time all lanes have reached
+    (s) at every publish period.
 
     ``sc``: sampled control, a fixed-step Runge-Kutta integrator
     (:data:`~drillstring_sim.physics.batched.BATCHED_METHODS`), no WOB schedule, the publish
@@ -153,6 +155,8 @@ def run_batch(sc: Scenario, wob, vd) -> BatchResult:
     peak = np.zeros(lanes)
     for k in range(n_samples):
         tk = ns_to_s(k * pub_ns)
+        if progress is not None:
+            progress(tk)
         x = stepper.x
         u = ctrl.update(tk, sc.control_period, Measurement.from_state(x, coupling))
         u = np.asarray(u, dtype=float)

@@ -15,12 +15,13 @@ import argparse
 import csv
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from drillstring_common.cli import EXIT_OK, run_main
 from drillstring_common.errors import ConfigError
+from drillstring_common.progress import progress
 from drillstring_control.registry import LAWS
 from drillstring_sim.maps.batch import BatchResult, map_scenario, run_batch
 from drillstring_sim.maps.grid import parse_grid
@@ -47,26 +48,36 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local (default) or dask: batches go to a dask cluster")
     p.add_argument("--scheduler", metavar="ADDR",
                    help="dask scheduler address (default: a local dask cluster)")
-    p.add_argument("-q", "--quiet", action="store_true")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="print nothing on success (and no progress bar)")
     return p
 
 
 def compute_map(controller: str, wob: np.ndarray, vd: np.ndarray, duration: float = 200.0,
-                batch_size: int = 4096, engine: str = "local", scheduler: str | None = None
-                ) -> BatchResult:
-    """The map over the grid ``wob`` x ``vd`` (lanes in row-major order: WOB outer)."""
+                batch_size: int = 4096, engine: str = "local", scheduler: str | None = None,
+                progress: Callable[[float], None] | None = None) -> BatchResult:
+    """The map over the grid ``wob`` x ``vd`` (lanes in row-major order: WOB outer).
+
+    ``progress(points)``, if given, with the grid points done so far: fractional within a
+    local batch (its lanes advance together), whole batches with dask.
+    """
     if batch_size < 1:
         raise ConfigError(f"batch_size = {batch_size!r}: must be >= 1")
     sc = map_scenario(controller, duration)
     ww, vv = np.meshgrid(wob, vd, indexing="ij")
     ww, vv = ww.ravel(), vv.ravel()
     chunks = [(ww[i:i + batch_size], vv[i:i + batch_size]) for i in range(0, ww.size, batch_size)]
+    report = progress or (lambda points: None)
     if engine == "dask":
         from drillstring_sim.maps._dask import run_chunks
 
-        parts = run_chunks(sc, chunks, scheduler)
+        parts = run_chunks(sc, chunks, scheduler, report)
     else:
-        parts = [run_batch(sc, w, v) for w, v in chunks]
+        parts, done = [], 0
+        for w, v in chunks:
+            parts.append(run_batch(sc, w, v, lambda t, d=done, n=w.size: report(
+                d + n * t / sc.duration)))
+            done += w.size
     return BatchResult(*(np.concatenate([getattr(p, f) for p in parts])
                          for f in BatchResult.__dataclass_fields__))
 
@@ -111,8 +122,10 @@ def _run(args: argparse.Namespace) -> int:
     if not args.duration > 0:
         raise ConfigError(f"--duration = {args.duration!r}: must be > 0 s")
     t0 = time.perf_counter()
-    res = compute_map(args.controller, wob, vd, args.duration, args.batch_size, args.engine,
-                      args.scheduler)
+    with progress(wob.size * vd.size, f"{args.controller} map", unit="points",
+                  quiet=args.quiet) as bar:
+        res = compute_map(args.controller, wob, vd, args.duration, args.batch_size,
+                          args.engine, args.scheduler, progress=bar.update_to)
     elapsed = time.perf_counter() - t0
     if args.csv:
         write_csv(res, args.csv)

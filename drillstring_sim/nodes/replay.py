@@ -17,7 +17,8 @@ before S on each latched topic; --duration D plays D s of it; --loop starts over
 interrupted. --remap /a:=/b renames topics under namespace /a to /b
 (repeatable). Only the rig's message types can be replayed (the transport needs their
 type support); other topics are skipped with a warning. SIGINT/SIGTERM stop at once,
-exit 0. At the end it prints what was published, and how late it ran, on stderr.
+exit 0. At the end it prints what was published, and how late it ran, on stderr. On a
+terminal a progress bar shows the bag time played; ``-q`` prints neither.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import math
 import sys
 import time
 import warnings
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,6 +40,7 @@ from drillstring_common.errors import (
     StartupError,
     UnknownNameError,
 )
+from drillstring_common.progress import progress
 from drillstring_common.ros.node_main import node_ros_args
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.topics import CLOCK_TOPIC
@@ -137,6 +139,8 @@ class Player:
                     f"(topics: {', '.join(info.types) or 'none'})"
                 )
         self.clock = clock
+        #: the bag's span, first to last message (ns)
+        self.duration_ns = info.duration_ns
         self.skipped: dict[str, str] = {}
         self.publishers: dict[str, Any] = {}
         self.stats = PlayStats()
@@ -200,6 +204,7 @@ class Player:
     def play(
         self, rate: float = 1.0, start_s: float = 0.0, duration_s: float | None = None,
         loop: bool = False, stopped: Any = lambda: False,
+        progress: Callable[[float], None] | None = None,
     ) -> PlayStats:
         """Publish the window once (or until ``stopped()`` with ``loop``); returns the stats.
 
@@ -211,6 +216,9 @@ class Player:
         loop : bool
         stopped : callable returning bool
             Polled while waiting; True ends playback.
+        progress : callable, optional
+            ``progress(t)`` with the bag time into the window (s) of each message published;
+            back to 0 on each pass.
         """
         stats = self.stats
         clock_pub = self._clock_pub
@@ -235,6 +243,8 @@ class Player:
                     last_clock = m.log_time_ns
                 self._send[m.topic](m.data)
                 stats.published[m.topic] += 1
+                if progress is not None:
+                    progress((m.log_time_ns - first_ns) / NS_PER_S)
             stats.loops += 1
             if not loop or t0 is None:
                 break
@@ -297,6 +307,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "for DDS discovery to match subscribers (default 0.5)")
     p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto",
                    help="transport backend (default: rclpy if importable, else dds)")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress bar and no report at the end (warnings still)")
     return p
 
 
@@ -335,8 +347,14 @@ def run(args: argparse.Namespace, stopper: Stopper) -> int:
             raise StartupError(f"{args.bag}: nothing to replay")
         stopped = lambda: stopper.stopped
         _sleep_until(time.monotonic() + args.delay, stopped)
-        player.play(args.rate, args.start, args.duration, args.loop, stopped)
-        _err(player.report())
+        span = max(0.0, player.duration_ns / NS_PER_S - args.start)
+        window = span if args.duration is None else min(span, args.duration)
+        with progress(window, f"replay {args.bag.name}", quiet=args.quiet,
+                      loggers=(node.get_logger(),)) as bar:
+            player.play(args.rate, args.start, args.duration, args.loop, stopped,
+                        progress=bar.update_to)
+        if not args.quiet:
+            _err(player.report())
     finally:
         transport.close()
     return EXIT_OK

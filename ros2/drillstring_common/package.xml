@@ -28,6 +28,8 @@
   <!-- Python libraries with rosdep keys (rosdistro rosdep/python.yaml). -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- progress bars on a terminal (drillstring_common/progress.py) -->
+  <exec_depend>python3-tqdm</exec_depend>
   <!--
     PyPI-only dependencies, not declared here because rosdep has no keys for them:
     rosbags (Jazzy message definitions, type hashes) and cyclonedds==11.0.1 (the Python

@@ -129,6 +129,7 @@ def test_executables_match_the_pip_console_scripts(pkg):
 #: and Python libraries by their rosdep keys (rosdistro's rosdep/python.yaml).
 ROSDEP_KEYS = {
     "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
+    "tqdm": "python3-tqdm",
     "matplotlib": "python3-matplotlib", "rclpy": "rclpy", "rcl_interfaces": "rcl_interfaces",
     "launch": "launch", "launch_ros": "launch_ros", "ament_index_python": "ament_index_python",
     "rosidl_runtime_py": "rosidl_runtime_py",

@@ -12,6 +12,7 @@ rate 10: p95 |e| < 5 ms and max |e| < 20 ms; p95 of the interval error < 5 ms.
 """
 
 
+import re
 import statistics
 import subprocess
 import sys
@@ -147,3 +148,21 @@ def test_replay_bad_input_is_exit_2(tmp_path, bag):
         assert done.returncode == 2, args
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("drillstring-replay: error: "), lines
+
+
+def test_replay_bar_on_a_terminal_only_and_quiet_prints_nothing(bag):
+    from pty_run import run_on_pty, screen
+
+    opts = ["--delay", "0.2", "--rate", "2", "--remap", "/drillstring:=/bar"]
+    argv = [sys.executable, "-m", "drillstring_sim.nodes.replay", str(bag), *opts]
+    rc, raw = run_on_pty(argv, env=child_env(), timeout=60)  # 2 s of log time, played in 1 s
+    assert rc == 0, raw
+    assert re.search(r"replay in\.mcap:\s+\d+%\|.*\| t = [\d.]+/1\.99\d* s \[", raw), raw
+    report = replay(bag, *opts).stderr
+    assert "\r" not in report and report.startswith("drillstring-replay: published 241 ")
+    late = re.compile(r"mean [\d.]+ ms, max [\d.]+ ms")  # lateness differs run to run
+    # the same report, the bar erased
+    assert [late.sub("", x) for x in screen(raw)] == late.sub("", report).splitlines()
+    rc, raw = run_on_pty([*argv, "-q"], env=child_env(), timeout=60)
+    assert (rc, raw) == (0, "")
+    assert replay(bag, *opts, "-q").stderr == ""
