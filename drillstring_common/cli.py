@@ -4,10 +4,14 @@ Exit statuses, for the tools (``drillstring-sim``, ``-bag``, ``-plot``, ``-map``
 ``-compare``) and the nodes alike:
 
 ======  ==============================================================================
-0       done; for a node also stopped by SIGINT / SIGTERM (it finishes its current step)
+0       done; for a node (and ``drillstring-rig``, which stops its nodes and closes its
+        bag) also stopped by SIGINT / SIGTERM: stopping is how a node's run ends
 1       failed while running: an I/O error (disk full), a node or the transport failing
 2       bad input, before any work: an argument, a parameter, a file that cannot be used
-130     a tool interrupted by Ctrl-C (it stops where it is)
+130     a tool interrupted by Ctrl-C (SIGINT; 128 + 2): it stops where it is, cleans up
+        (no half-written file) and says ``PROG: interrupted``
+143     a tool stopped by SIGTERM (128 + 15, what a shell reports for a process the signal
+        killed): handled as Ctrl-C, with ``PROG: terminated``
 ======  ==============================================================================
 
 Bad input is one line on stderr, ``PROG: error: ...``. Which errors are bad input: the value
@@ -24,6 +28,7 @@ import argparse
 import contextlib
 import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -35,7 +40,7 @@ from drillstring_common.errors import (
     UnknownNameError,
 )
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 
 #: Errors that say the input was bad, wherever they are raised.
 BAD_INPUT: tuple[type[BaseException], ...] = (
@@ -44,18 +49,32 @@ BAD_INPUT: tuple[type[BaseException], ...] = (
 )
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM in a tool: raised where it runs, handled as Ctrl-C is (exit status 143)."""
+
+
 class Stopper:
-    """A stop flag set by SIGINT/SIGTERM; wakes the transport's spin when set."""
+    """A stop flag set by SIGINT/SIGTERM; wakes the transport's spin when set.
+
+    Attributes
+    ----------
+    stopped : bool
+    signal : str or None
+        Name of the signal that set it (``"SIGTERM"``), None if none did.
+    """
 
     def __init__(self) -> None:
         self.stopped = False
+        self.signal: str | None = None
         self._wake: list[Callable[[], None]] = []
 
     def on_stop(self, wake: Callable[[], None]) -> None:
         """Call ``wake()`` (e.g. ``transport.interrupt``) when a stop is requested."""
         self._wake.append(wake)
 
-    def stop(self, *_: object) -> None:
+    def stop(self, signum: int | None = None, frame: object = None) -> None:
+        if signum is not None and self.signal is None:
+            self.signal = signal.Signals(signum).name
         self.stopped = True
         for wake in self._wake:
             with contextlib.suppress(Exception):  # a closed transport must not break the handler
@@ -97,14 +116,27 @@ def run_node(prog: str, body: Callable[[Stopper], int]) -> int:
         return _report(prog, e)
 
 
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated
+
+
 def run_main(prog: str, body: Callable[[argparse.Namespace], int],
              parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
-    """Parse ``argv`` with ``parser`` and run a tool's ``body(args)``."""
+    """Parse ``argv`` with ``parser`` and run a tool's ``body(args)``; SIGTERM raises
+    :class:`Terminated` in it (main thread only), so it unwinds as on Ctrl-C."""
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGTERM, _terminate) if main else None
     try:
         return body(args)
+    except Terminated:
+        print(f"{prog}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (DrillStringError, ValueError, OSError) as e:
         return _report(prog, e)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)

@@ -35,7 +35,7 @@ PROG = "drillstring-bag"
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``drillstring-bag``: 0 ok, 1 failed writing, 2 bad input (a bag that
-    cannot be read, a bad option), 130 interrupted."""
+    cannot be read, a bad option), 130 interrupted, 143 terminated (SIGTERM)."""
 
     def body(args: argparse.Namespace) -> int:
         with warnings.catch_warnings():

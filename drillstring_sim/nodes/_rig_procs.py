@@ -1,4 +1,9 @@
-"""The launcher's child processes: start, watch, stop in order, report exit statuses."""
+"""The launcher's child processes: start, watch, stop in order, report exit statuses.
+
+Their output goes to the launcher's stderr as it comes: straight (the children inherit it),
+or, while a progress bar is on the terminal, through the bar's ``write`` (``echo``) so that
+their lines land above the bar instead of across it.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +16,8 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import IO, Any
 
 from drillstring_common.errors import NodeFailed
 
@@ -23,25 +29,50 @@ VIEW_MODULES = {"foxglove": "drillstring_sim.nodes.foxglove",
 STOP_TIMEOUT_S = 15.0
 #: Time given to the recorder to take the last messages before it is stopped (s).
 RECORDER_DRAIN_S = 0.5
+#: Longest wait for the last lines of the children's output once they have exited (s).
+OUTPUT_DRAIN_S = 2.0
 
 
-def _forward(stream: Any, prefix: str, lines: queue.Queue | None) -> None:
+def _forward(stream: Any, lines: queue.Queue) -> None:
     for line in stream:
-        if lines is not None:
-            lines.put(line)
-        else:
-            sys.stderr.write(f"[{prefix}] {line}")
-    if lines is not None:
-        lines.put(None)
+        lines.put(line)
+    lines.put(None)
+
+
+def _echo_lines(stream: IO[str], echo: Callable[[str], None]) -> None:
+    for line in stream:
+        echo(line.removesuffix("\n"))
+
+
+def _stderr(text: str) -> None:
+    sys.stderr.write(text + "\n")
 
 
 class Procs:
-    """Child processes by name, in start order."""
+    """Child processes by name, in start order.
 
-    def __init__(self, log: logging.Logger, stopper: Any) -> None:
+    Parameters
+    ----------
+    log : Logger
+    stopper : Stopper
+        The launcher's stop flag.
+    echo : callable, optional
+        Where the children's output lines go (one line, no newline); by default the children
+        write to the launcher's stderr themselves.
+    """
+
+    def __init__(self, log: logging.Logger, stopper: Any,
+                 echo: Callable[[str], None] | None = None) -> None:
         self.log = log
         self.stopper = stopper
+        self.echo = echo
         self.procs: dict[str, subprocess.Popen] = {}
+        self._pumps: list[threading.Thread] = []
+
+    def _pump(self, target: Callable[..., None], *args: Any) -> None:
+        t = threading.Thread(target=target, args=args, daemon=True)
+        t.start()
+        self._pumps.append(t)
 
     def start(self, name: str, cmd: list[str], **kw: Any) -> subprocess.Popen:
         """Start a node with SIGINT ignored until its own handler is installed.
@@ -53,6 +84,8 @@ class Procs:
         exec, a handler is not: so the launcher ignores SIGINT for the instant of the spawn.
         """
         self.log.debug("starting %s: %s", name, " ".join(cmd))
+        if self.echo is not None:
+            kw = {"stderr": subprocess.PIPE, "text": True, "bufsize": 1, **kw}
         main = threading.current_thread() is threading.main_thread()
         old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
@@ -61,6 +94,8 @@ class Procs:
             if main:
                 signal.signal(signal.SIGINT, old)
         self.procs[name] = p
+        if p.stderr is not None:
+            self._pump(_echo_lines, p.stderr, self.echo)
         return p
 
     def start_recorder(self, output: str, namespace: str, timeout_s: float) -> bool:
@@ -79,11 +114,13 @@ class Procs:
                                     "--namespace", namespace],
                        stdout=subprocess.PIPE, text=True, bufsize=1)
         lines: queue.Queue = queue.Queue()
-        threading.Thread(target=_forward, args=(p.stdout, "recorder", lines), daemon=True).start()
+        threading.Thread(target=_forward, args=(p.stdout, lines), daemon=True).start()
+        echo = self.echo or _stderr
         deadline = time.monotonic() + timeout_s
-        while True:
+        ready = False
+        while not self.stopper.stopped:  # stopped: stop_all stops it like the others
             remaining = deadline - time.monotonic()
-            if remaining <= 0 or self.stopper.stopped:
+            if remaining <= 0:
                 raise NodeFailed(f"recorder not ready within {timeout_s:g} s")
             try:
                 line = lines.get(timeout=min(remaining, 0.5))
@@ -92,14 +129,19 @@ class Procs:
             if line is None:
                 raise NodeFailed(f"recorder exited with status {p.wait()} before it was ready")
             if line.strip() == "ready":
+                ready = True
                 break
-            sys.stderr.write(f"[recorder] {line}")
+            echo("[recorder] " + line.removesuffix("\n"))
 
         def rest() -> None:
+            seen = ready
             while (line := lines.get()) is not None:
-                sys.stderr.write(f"[recorder] {line}")
+                if not seen and line.strip() == "ready":
+                    seen = True
+                    continue
+                echo("[recorder] " + line.removesuffix("\n"))
 
-        threading.Thread(target=rest, daemon=True).start()
+        self._pump(rest)
         return True
 
     def start_view(self, name: str, namespace: str, backend: str, port: int) -> subprocess.Popen:
@@ -134,20 +176,26 @@ class Procs:
 
     def stop_all(self) -> bool:
         """Stop plant, controller, recorder, then the live views; True if every node exited
-        with status 0."""
+        with status 0.
+
+        Each gets SIGTERM: a node running stops as on Ctrl-C (the recorder closes its bag),
+        and a node still importing, which ignores SIGINT until its handler is in place
+        (:meth:`start`), ends by it at once.
+        """
         ok = True
         for name in ("plant", "controller", "recorder", *VIEW_MODULES):
             if name not in self.procs:
                 continue
             if name == "recorder" and self.procs[name].poll() is None:
                 time.sleep(RECORDER_DRAIN_S)
-            code = self._stop(name, signal.SIGINT if name == "recorder" else signal.SIGTERM)
+            code = self._stop(name, signal.SIGTERM)
             if self.stopper.stopped and code in (-signal.SIGINT, -signal.SIGTERM):
                 # interrupted: a node still starting up ends by the signal, not an error
                 self.log.info("%s stopped while starting up", name)
             elif code != 0:
                 self.log.error("%s exited with status %s", name, code)
                 ok = False
+        self._drain()
         return ok
 
     def kill_all(self) -> None:
@@ -155,3 +203,10 @@ class Procs:
             if p.poll() is None:
                 p.kill()
                 p.wait()
+        self._drain()
+
+    def _drain(self) -> None:
+        """Wait for the children's last output lines (their pipes close as they exit)."""
+        deadline = time.monotonic() + OUTPUT_DRAIN_S
+        for t in self._pumps:
+            t.join(max(0.0, deadline - time.monotonic()))

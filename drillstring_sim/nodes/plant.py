@@ -190,9 +190,16 @@ class PlantNode:
             want = 1 + self.peers if self.lockstep else 0
         if want <= 0:
             return
-        if not self.pub_js.wait_for_subscribers(want, self.args.wait_timeout):
-            self.log.warning("only %d of %d joint_states subscribers after %g s; starting anyway",
-                             self.pub_js.matched_count(), want, self.args.wait_timeout)
+        # in slices: a stop (the launcher interrupted while its nodes start) ends the wait
+        deadline = time.monotonic() + self.args.wait_timeout
+        while not self.pub_js.wait_for_subscribers(want, min(0.1, deadline - time.monotonic())):
+            if self.stopper.stopped:
+                return
+            if time.monotonic() >= deadline:
+                self.log.warning("only %d of %d joint_states subscribers after %g s; starting "
+                                 "anyway", self.pub_js.matched_count(), want,
+                                 self.args.wait_timeout)
+                break
         time.sleep(SETTLE_S)
 
     def _end_k(self) -> int | None:

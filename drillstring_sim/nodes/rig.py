@@ -7,6 +7,12 @@ scenario's parameters in one generated params file, plays the scenario's WOB sch
 plant reaches the scenario's end. Exit status 0 if every node succeeded, 1 otherwise, 2 for
 a bad scenario or arguments.
 
+On a terminal (and without ``-q``) a progress bar shows the sim time of the last sample the
+launcher received, its speed against real time and the time left. Ctrl-C or SIGTERM stops
+every node (the recorder closes its bag, which keeps what was recorded), says "interrupted"
+and what the bag holds, and exits 0 when every node stopped cleanly (the nodes' row of the
+exit-status table in ``drillstring_common.cli``).
+
 In lockstep (the default) the launcher is a lockstep peer of the plant: on
 ``joint_states(t_k)`` it publishes the events due at t_k+1 (a controller switch only once
 the command for t_k has been seen, so it cannot reach that command), waits until their
@@ -37,11 +43,12 @@ from typing import Any
 
 from drillstring_common.cli import EXIT_FAILED, Stopper, run_node, startup
 from drillstring_common.errors import StartupError
+from drillstring_common.progress import progress
 from drillstring_common.ros import topics
 from drillstring_common.ros.clock import TIME_MODES, check_rate
 from drillstring_common.ros.node_main import ros_node
 from drillstring_common.ros.ros_args import RosArgs, parse_ros_args
-from drillstring_common.timebase import s_to_ns
+from drillstring_common.timebase import ns_to_s, s_to_ns
 from drillstring_sim.nodes._rig_core import (
     EventSchedule,
     LiveResult,
@@ -91,7 +98,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also start drillstring-console (http://127.0.0.1:PORT/)")
     p.add_argument("--console-port", type=int, default=8080, metavar="PORT",
                    help="its port (default 8080; 0 picks a free one, printed)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no metrics summary")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no metrics summary (and no progress bar)")
     return p
 
 
@@ -223,7 +231,9 @@ def _run(args: argparse.Namespace, ra: RosArgs, stopper: Stopper) -> int:
 def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
             log: logging.Logger) -> int:
     transport = node.transport
-    procs = Procs(log, stopper)
+    bar = progress(sc.duration, f"{sc.name} ({args.time_mode})", quiet=args.quiet,
+                   loggers=(log,))
+    procs = Procs(log, stopper, echo=bar.write if bar.active else None)
     tmp = tempfile.TemporaryDirectory(prefix="drillstring-rig-")
     t_start = time.monotonic()
     try:
@@ -236,27 +246,33 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
         recording = False
         if args.output:
             recording = procs.start_recorder(args.output, args.namespace, args.startup_timeout)
-        for view in ("foxglove", "console"):
-            if getattr(args, view):  # live views: beside the nodes, not lockstep peers
-                procs.start_view(view, args.namespace, args.backend,
-                                 getattr(args, f"{view}_port"))
         controller_cmd, plant_cmd = _node_cmds(args, sc, params, recording)
-        procs.start("controller", controller_cmd)
-        procs.start("plant", plant_cmd)
-        log.info("%s: %g s, %s mode%s, physics step %g s, publish period %g s", sc.name,
-                 sc.duration, args.time_mode,
-                 f" x{args.rate:g}" if args.time_mode == "sim" else "",
-                 sc.plant.physics_step, sc.plant.publish_period)
+        if not stopper.stopped:  # (stopped while the recorder started: start no more)
+            for view in ("foxglove", "console"):
+                if getattr(args, view):  # live views: beside the nodes, not lockstep peers
+                    procs.start_view(view, args.namespace, args.backend,
+                                     getattr(args, f"{view}_port"))
+            procs.start("controller", controller_cmd)
+            procs.start("plant", plant_cmd)
+            log.info("%s: %g s, %s mode%s, physics step %g s, publish period %g s", sc.name,
+                     sc.duration, args.time_mode,
+                     f" x{args.rate:g}" if args.time_mode == "sim" else "",
+                     sc.plant.physics_step, sc.plant.publish_period)
         t_loop = time.monotonic()
+        live = launcher.live
         while not stopper.stopped and procs.running("plant"):
             transport.spin_once(0.2)
             launcher.service()
+            if live.t_ns:  # where the run is: the last sample the plant sent us
+                bar.update_to(ns_to_s(live.t_ns[-1]))
             if procs.failed_early(exclude="plant"):
                 break
         transport.spin_once(0.1)  # the last command
         t_run = time.monotonic() - t_loop
+        bar.close()
         ok = procs.stop_all()
     finally:
+        bar.close()
         procs.kill_all()
         tmp.cleanup()
     n = len(launcher.live)
@@ -264,8 +280,11 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
     log.info("%d of %d samples in %.1f s (%.0f steps/s), %.1f s in all", n, expected, t_run,
              n / t_run if t_run > 0 else 0.0, time.monotonic() - t_start)
     if stopper.stopped:
-        log.info("interrupted: nodes stopped")
-        return 0
+        log.info("interrupted%s at t = %.2f s: %s%s", f" by {stopper.signal}" if stopper.signal
+                 else "", ns_to_s(launcher.live.t_ns[-1]) if n else 0.0,
+                 "every node stopped" if ok else "not every node stopped cleanly",
+                 f"; {_bag_holds(args.output, args.namespace)}" if recording else "")
+        return 0 if ok else EXIT_FAILED
     if n != expected:
         if args.time_mode == "lockstep":  # every sample waits for our ack: none can be lost
             log.error("received %d samples, expected %d", n, expected)
@@ -277,6 +296,19 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
         launcher.live.save_npz(args.save_result)
     _report(args, sc, launcher.live, recording and ok, log)
     return 0 if ok else EXIT_FAILED
+
+
+def _bag_holds(path: str, namespace: str) -> str:
+    """What an interrupted run's bag holds, in a few words (it is closed by now)."""
+    from drillstring_sim.bag.reader import open_bag
+
+    try:
+        info = open_bag(path)
+    except (OSError, ValueError) as e:  # not written (stopped before it began), or unreadable
+        return f"{path}: {e}"
+    js = info.counts.get(topics.JOINT_STATES.resolve(namespace), 0)
+    return (f"{path} holds {info.message_count} messages, {js} samples over "
+            f"{ns_to_s(info.duration_ns):.2f} s")
 
 
 def _report(args: argparse.Namespace, sc: Scenario, live: LiveResult, from_bag: bool,

@@ -59,7 +59,25 @@ def test_ros2_bag_info_reads_every_kind_of_bag_we_write(domain, tmp_path, procs)
     plant.stop()
     repaired = tmp_path / "repaired.mcap"
     run(domain, "drillstring_sim.bag.cli", "repair", str(killed), "-o", str(repaired))
-    for path in (offline, lockstep, live, repaired):
+    interrupted = tmp_path / "interrupted.mcap"  # a lockstep rig stopped by SIGTERM
+    log = tmp_path / "rig.err"
+    rig = subprocess.Popen([sys.executable, "-m", "drillstring_sim.nodes.rig", "fig3_pd",
+                            "--duration", "600", "--backend", "dds", "-q", "-o",
+                            str(interrupted)], env=node_env(domain), cwd=ROOT,
+                           stdout=subprocess.DEVNULL, stderr=log.open("w"))
+    try:
+        deadline = time.monotonic() + 90
+        while "drillstring_plant]: " not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(2)  # a couple of seconds of lockstep
+        rig.send_signal(signal.SIGTERM)
+        assert rig.wait(timeout=30) == 0, log.read_text()
+    finally:
+        if rig.poll() is None:
+            rig.kill()
+            rig.wait()
+    assert "interrupted by SIGTERM" in log.read_text()
+    for path in (offline, lockstep, live, repaired, interrupted):
         info = bag_info(domain, path)
         ours = open_bag(path)
         assert info["distro"] == "jazzy", path
