@@ -103,3 +103,26 @@ def test_console_entry_runs_as_module(tmp_path):
         capture_output=True, text=True, timeout=120, check=False,
     )
     assert r.returncode == 0, r.stderr
+
+
+def test_sigterm_while_writing_the_bag_exits_143_and_leaves_no_file(tmp_path):
+    import signal
+    import time
+
+    # 2 h of continuous control: solved in well under a second, its bag (100 MB) in about one
+    p = subprocess.Popen([sys.executable, "-m", "drillstring_sim.cli.sim", "fig3_pd",
+                          "--duration", "7200", "-o", "run.mcap"], cwd=tmp_path,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(tmp_path.glob(".run.mcap.*.part")):  # the write has begun
+            assert p.poll() is None and time.monotonic() < deadline, p.communicate()
+            time.sleep(0.02)
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == 143 and err == "drillstring-sim: terminated\n" and out == ""
+    assert list(tmp_path.iterdir()) == []  # the temporary file went with it
