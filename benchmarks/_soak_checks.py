@@ -19,7 +19,12 @@ from typing import Any
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-NAMESPACE = "/drillstring"
+#: The soak's rig namespace: not the tests' default /drillstring, so no test rig on the same
+#: domain shares its topics (only the absolute /diagnostics).
+NAMESPACE = "/soak"
+#: A /diagnostics status whose (arrival - sim time) is further than this from the median one
+#: is another plant's on the same domain (s): it started at another time.
+FOREIGN_OFFSET_S = 30.0
 PLANT, CONTROLLER, RECORDER = "plant", "controller", "recorder"
 #: The plant's log lines for a watchdog trip and for commands returning (sim time, s).
 TRIP_RE = re.compile(r"watchdog: no valid torque command for more than \S+ s at t = ([\d.]+) s")
@@ -126,6 +131,13 @@ def evaluate(args: Any, rig: Any, monitor: Any, out: Path, origin: float, stoppe
     checks: list[tuple[str, bool | None, str]] = []  # ok: True, False, or None (not judged)
     plant = next(i for i in rig.instances if i.role == PLANT)
     diag = monitor.diagnostics
+    if diag:  # ours, not another plant's on the same domain (a test's: see FOREIGN_OFFSET_S)
+        off = np.array([a - float(d["sim_time"]) for a, d in diag])
+        mine = np.abs(off - np.median(off)) <= FOREIGN_OFFSET_S
+        foreign = int(np.sum(~mine))
+        diag = [x for x, m in zip(diag, mine) if m]
+    else:
+        foreign = 0
     sim = np.array([float(d["sim_time"]) for _, d in diag])
     arrival = np.array([a for a, _ in diag])
 
@@ -148,6 +160,8 @@ def evaluate(args: Any, rig: Any, monitor: Any, out: Path, origin: float, stoppe
                    f"{len(sim)} statuses, sim time {sim[0]:.2f} .. {sim[-1]:.2f} s, every "
                    f"{period:.3f} s with {gaps} irregular steps; arrival - sim time spread "
                    f"{spread * 1e3:.0f} ms (limit {args.max_offset_spread * 1e3:.0f} ms)"
+                   + (f"; {foreign} statuses of another plant on the domain left out"
+                      if foreign else "")
                    if len(sim) else "no /diagnostics received"))
 
     # 2. no other node died by itself; the last ones stop cleanly
@@ -205,15 +219,22 @@ def evaluate(args: Any, rig: Any, monitor: Any, out: Path, origin: float, stoppe
     sim_offset = float(np.median(offset)) if len(offset) else 0.0
     kill_sim = [k - sim_offset for k in kills[CONTROLLER]]
     delays = [min((t - k for t in trips if t > k), default=float("inf")) for k in kill_sim]
-    outages = [min((b - t for b in backs if b > t), default=float("inf")) for t in trips]
     lo, hi = TRIP_AFTER_KILL_S
     matched = all(lo <= d <= hi for d in delays)
-    checks.append(("watchdog trips == controller kills", matched
+    after_kill = [t for t in trips if any(lo <= t - k <= hi for k in kill_sim)]
+    outages = [min((b - t for b in backs if b > t), default=float("inf")) for t in after_kill]
+    # a trip no kill explains: commands stopped coming for 0.5 s of node time by themselves
+    stray = [(t, min((b - t for b in backs if b > t), default=float("inf")))
+             for t in trips if t not in after_kill]
+    checks.append(("watchdog trips == controller kills", matched and not stray
                    and all(v == n_kills for v in sources.values()),
                    f"{n_kills} kills; trips: " + ", ".join(f"{k} {v}" for k, v in sources.items())
                    + (f"; trip {min(delays):.2f} .. {max(delays):.2f} s after a kill, commands "
                       f"back {min(outages):.2f} .. {max(outages):.2f} s after the trip"
-                      if delays and outages else "")))
+                      if delays and outages else "")
+                   + ("; without a kill: " + ", ".join(
+                       f"t = {t:.2f} s (commands back {b:.3f} s later)" for t, b in stray)
+                      if stray else "")))
 
     return {"minutes": args.minutes, "domain": args.domain, "out": str(out),
             "checks": [{"check": c, "ok": None if ok is None else bool(ok), "detail": d}

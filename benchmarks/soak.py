@@ -2,7 +2,10 @@
 
 The plant (``--time-mode wall``), the PD controller and the recorder run as separate processes
 on the DDS backend (loopback, ``ROS_DOMAIN_ID`` = ``--domain``), each with ``--ros-args
---params-file config/paper.yaml``. While it runs, this script
+--params-file config/paper.yaml -r __ns:=/soak``: a namespace of its own, so that a test rig
+that lands on the same domain (they use the default ``/drillstring``) shares no topic with it
+but ``/diagnostics``, whose statuses it then tells apart by their sim time (a foreign plant's
+status is reported as such, not counted). While it runs, this script
 
 - steps the WOB every ``--wob-every`` s (10), alternating ``--wob`` values (20 kN / 40 kN),
   from a latched publisher of its own node (the QoS ``drillstring-wob`` uses);
@@ -112,7 +115,8 @@ class Rig:
         with log.open("w") as f:
             proc = subprocess.Popen(
                 [sys.executable, "-m", MODULES[role], *args, "--ros-args", "--params-file",
-                 str(PARAMS)], env=self.env, cwd=self.out, stdout=f, stderr=subprocess.STDOUT)
+                 str(PARAMS), "-r", f"__ns:={NAMESPACE}"], env=self.env, cwd=self.out, stdout=f,
+                stderr=subprocess.STDOUT)
         inst = Instance(role, index, proc, log, self.rel())
         self.instances.append(inst)
         self.current[role] = inst
@@ -276,6 +280,8 @@ def run(args: argparse.Namespace) -> dict:
                 inst.proc.kill()
                 inst.proc.wait()
         monitor.close()
+    # what the checks read, kept for a second look: (s since the start, the plant's status)
+    (out / "diagnostics.json").write_text(json.dumps(monitor.diagnostics))
     return evaluate(args, rig, monitor, out, origin, stopped_at, kills, wob_steps, unexpected,
                     statuses)
 
