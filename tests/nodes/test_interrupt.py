@@ -159,7 +159,10 @@ def _bag_is_whole(path, output: str) -> int:
     written = dict(re.findall(r"^  (/\S+): received \d+, written (\d+)$", output, re.MULTILINE))
     assert {k: int(v) for k, v in written.items() if int(v)} == {
         k: v for k, v in info.counts.items() if v}, output
-    stamps = [t for topic, t, _ in ours if topic == JS]
+    from drillstring_common.ros import msgs
+
+    stamps = sorted(msgs.to_nanoseconds(msgs.decode(info.types[JS], data).header.stamp)
+                    for topic, _, data in ours if topic == JS)
     assert stamps == [k * 10_000_000 for k in range(len(stamps))]  # lockstep: none lost
     return len(stamps)
 
