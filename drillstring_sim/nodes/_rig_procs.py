@@ -180,13 +180,17 @@ class Procs:
 
         Each gets SIGTERM: a node running stops as on Ctrl-C (the recorder closes its bag),
         and a node still importing, which ignores SIGINT until its handler is in place
-        (:meth:`start`), ends by it at once.
+        (:meth:`start`), ends by it at once. At the end of a run (not when interrupted) the
+        recorder first gets :data:`RECORDER_DRAIN_S` to take the last messages.
         """
         ok = True
         for name in ("plant", "controller", "recorder", *VIEW_MODULES):
             if name not in self.procs:
                 continue
-            if name == "recorder" and self.procs[name].poll() is None:
+            # at the end of a run the recorder takes the last messages first; interrupted, the
+            # stop is what counts (and Ctrl-C to the group has reached the recorder already)
+            if (name == "recorder" and self.procs[name].poll() is None
+                    and not self.stopper.stopped):
                 time.sleep(RECORDER_DRAIN_S)
             code = self._stop(name, signal.SIGTERM)
             if self.stopper.stopped and code in (-signal.SIGINT, -signal.SIGTERM):

@@ -134,9 +134,10 @@ def test_ctrl_c_stops_the_node_within_a_second(name, backend, bag, h, tmp_path):
 
 
 JS = "/drillstring/joint_states"
-#: SIGTERM to the launcher alone: it stops plant, controller and recorder one after another
-#: (each within a second here) and gives the recorder its drain time first.
-STOP_ALONE_WITHIN_S = 5.0
+#: SIGTERM (no target in the issue beyond a clean stop): the launcher alone stops plant,
+#: controller and recorder one after another, each within a second here (1.2 to 2 s in all);
+#: to the group 0.7 s as a rule, up to 1.3 s on this loaded 2-core machine.
+SIGTERM_STOP_WITHIN_S = 3.0
 
 
 def _bag_is_whole(path, output: str) -> int:
@@ -199,7 +200,7 @@ def test_sigterm_stops_the_rig_and_closes_a_whole_bag(to, when, h, tmp_path):
         assert "run.mcap holds " in out and f"{samples} samples" in out
         if when == "running":
             assert samples > 3300
-        assert took <= (STOP_WITHIN_S if to == "group" else STOP_ALONE_WITHIN_S), (took, out)
+        assert took <= SIGTERM_STOP_WITHIN_S, (took, out)
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
