@@ -199,7 +199,7 @@ def test_sigterm_stops_the_rig_and_closes_a_whole_bag(to, when, h, tmp_path):
         samples = _bag_is_whole(tmp_path / "run.mcap", out)
         assert "run.mcap holds " in out and f"{samples} samples" in out
         if when == "running":
-            assert samples > 3300
+            assert samples >= 3300  # up to t = 32.99 s at least: the switch at 33 s was seen
         assert took <= SIGTERM_STOP_WITHIN_S, (took, out)
     finally:
         if p.poll() is None:
