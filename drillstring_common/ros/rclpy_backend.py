@@ -15,11 +15,8 @@ rclpy is imported when an :class:`RclpyTransport` is created, not when this modu
 
 from __future__ import annotations
 
-import array
 import logging
-import math
 import time
-from functools import cache
 from typing import Any
 
 from drillstring_common.errors import ParameterError, TransportError
@@ -27,6 +24,13 @@ from drillstring_common.ros import cdr, codec, msgs
 from drillstring_common.ros import qos as rig_qos
 from drillstring_common.ros.parameters import USE_SIM_TIME, OnChange, OnSet, ParameterSpec, Value
 from drillstring_common.ros.qos import QosProfile
+from drillstring_common.ros.rclpy_convert import (
+    plain_value,
+    profile_of,
+    rclpy_descriptor,
+    rclpy_qos,
+    type_support,
+)
 from drillstring_common.ros.ros_args import RosArgs
 from drillstring_common.ros.transport import (
     Callback,
@@ -41,72 +45,6 @@ from drillstring_common.ros.transport import (
 _log = logging.getLogger(__name__)
 #: Seconds between looks at the graph for new publishers (adaptive subscriptions).
 _REFRESH_S = 0.2
-
-
-@cache
-def type_support(type_name: str) -> type:
-    """rclpy's generated class of a ROS type name (its type support)."""
-    from rosidl_runtime_py.utilities import get_message
-
-    return get_message(type_name)
-
-
-def rclpy_qos(profile: QosProfile) -> Any:
-    """The ``rclpy.qos.QoSProfile`` for one of the rig's profiles."""
-    from rclpy.duration import Duration
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    extra = {}
-    if math.isfinite(profile.lifespan):
-        extra["lifespan"] = Duration(nanoseconds=round(profile.lifespan * 1e9))
-    return QoSProfile(
-        **extra,
-        history=HistoryPolicy.KEEP_ALL
-        if profile.history == "keep_all"
-        else HistoryPolicy.KEEP_LAST,
-        depth=profile.depth,
-        reliability=ReliabilityPolicy.RELIABLE
-        if profile.reliability == "reliable"
-        else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL
-        if profile.durability == "transient_local"
-        else DurabilityPolicy.VOLATILE,
-    )
-
-
-def profile_of(q: Any) -> QosProfile:
-    """The rig's :class:`QosProfile` of an rclpy ``QoSProfile`` (a discovered offer)."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
-
-    history = "keep_all" if q.history == HistoryPolicy.KEEP_ALL else "keep_last"
-    reliable = q.reliability != ReliabilityPolicy.BEST_EFFORT
-    latched = q.durability == DurabilityPolicy.TRANSIENT_LOCAL
-    return QosProfile(history, max(1, int(q.depth)), "reliable" if reliable else "best_effort",
-                      "transient_local" if latched else "volatile")
-
-
-def rclpy_descriptor(spec: ParameterSpec) -> Any:
-    """``rcl_interfaces.msg.ParameterDescriptor`` of a spec (units in the description)."""
-    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-
-    d = ParameterDescriptor(name=spec.name, type=spec.type, description=spec.description,
-                            additional_constraints=spec.constraints, read_only=spec.read_only)
-    if spec.range is not None:
-        lo, hi, step = spec.range
-        if isinstance(spec.default, float):
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
-                                                         to_value=float(hi), step=float(step))]
-        else:
-            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi),
-                                            step=int(step))]
-    return d
-
-
-def _plain(value: Any) -> Any:
-    """rclpy parameter values as the rig's plain Python values (lists, not arrays)."""
-    if isinstance(value, (array.array, tuple)):
-        return list(value)
-    return value
 
 
 class RclpyPublisher(Publisher):
@@ -441,14 +379,14 @@ class RclpyNode(Node):
         def check(params: list) -> Any:
             if on_set is None:
                 return SetParametersResult(successful=True)
-            new = {n: _plain(rcl.get_parameter(n).value) for n in names}
-            new.update((p.name, _plain(p.value)) for p in params if p.name in new)
+            new = {n: plain_value(rcl.get_parameter(n).value) for n in names}
+            new.update((p.name, plain_value(p.value)) for p in params if p.name in new)
             reason = on_set(new)
             return SetParametersResult(successful=reason is None, reason=reason or "")
 
         def applied(params: list) -> None:
             if on_change is not None:
-                changed = {p.name: _plain(p.value) for p in params if p.name in names}
+                changed = {p.name: plain_value(p.value) for p in params if p.name in names}
                 if changed:
                     on_change(changed)
 
@@ -457,7 +395,7 @@ class RclpyNode(Node):
         if ignored:
             self.get_logger().warning("ignoring parameter(s) this node does not declare: %s",
                                       ", ".join(ignored))
-        return {n: _plain(rcl.get_parameter(n).value) for n in names}
+        return {n: plain_value(rcl.get_parameter(n).value) for n in names}
 
     def now_ns(self) -> int:
         return int(self._rcl.get_clock().now().nanoseconds)

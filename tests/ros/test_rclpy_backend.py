@@ -155,7 +155,7 @@ def test_rclpy_qos_mapping():
     pytest.importorskip("rclpy", reason=RCLPY_SKIP_REASON)
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
-    from drillstring_common.ros.rclpy_backend import rclpy_qos
+    from drillstring_common.ros.rclpy_convert import rclpy_qos
 
     latched = rclpy_qos(qos.LATCHED)
     assert latched.history == HistoryPolicy.KEEP_LAST and latched.depth == 1
