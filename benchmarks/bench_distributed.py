@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-from drillstring_sim.anchor_aarsnes_shor import AnchorSpeedLoop, startup
-from drillstring_sim.distributed_config import load_well
-from drillstring_sim.distributed_plant import DistributedPlantCore
 from drillstring_sim.physics.distributed_statics import break_away
-from drillstring_sim.well_runs import run_well, torque_cycles
+from drillstring_sim.wells.anchor import AnchorSpeedLoop, startup
+from drillstring_sim.wells.config import load_well
+from drillstring_sim.wells.plant import DistributedPlantCore
+from drillstring_sim.wells.runs import run_well, torque_cycles
 
 ROOT = Path(__file__).resolve().parents[1]
 WELL = ROOT / "config" / "wells" / "aarsnes_shor_synthetic.yaml"

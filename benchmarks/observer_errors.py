@@ -1,7 +1,7 @@
 """Errors of the surface-only bit-speed observer on the well presets (prints a table).
 
 For each well scenario (config/wells/scenarios) the plant runs offline at its preset
-resolution; the observer (drillstring_sim.observer.BitSpeedObserver) is fed what the rig
+resolution; the observer (drillstring_sim.wells.observer.BitSpeedObserver) is fed what the rig
 publishes every 10 ms: top-drive speed and surface torque (and the WOB set-point). Its
 estimate is compared with the true bit speed over two windows: while the bit stick-slips
 and after a law has cured it (or, for the start-up, while the whole string stick-slips off
@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from drillstring_sim.observer import BitSpeedObserver
 from drillstring_sim.physics.friction import FrictionParams
-from drillstring_sim.well_scenarios import load_well_scenario, run_well_scenario
+from drillstring_sim.wells.observer import BitSpeedObserver
+from drillstring_sim.wells.scenarios import load_well_scenario, run_well_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "config" / "wells" / "scenarios"

@@ -3,8 +3,8 @@
 A plant's parameters select its model with ``string_model``: ``lumped`` (the default: the
 paper's 4-disk chain, :mod:`drillstring_sim.plant_config`, stepped by
 :class:`~drillstring_sim.plant.Plant`) or ``distributed`` (a field-scale string,
-:mod:`drillstring_sim.distributed_config`, stepped by
-:class:`~drillstring_sim.distributed_plant.DistributedPlantCore`). Whatever steps a plant
+:mod:`drillstring_sim.wells.config`, stepped by
+:class:`~drillstring_sim.wells.plant.DistributedPlantCore`). Whatever steps a plant
 (the plant node's core, the offline simulator, the launcher) goes through this module and
 the :class:`PlantModel` interface, never through a model's own classes, so a third model is
 one more entry in :data:`MODELS`.
@@ -18,15 +18,6 @@ from typing import Any, Protocol
 
 from drillstring_common.errors import ConfigError
 from drillstring_common.measurement import Measurement
-from drillstring_sim.distributed_config import (
-    PARAMETER_DOCS as DISTRIBUTED_DOCS,
-)
-from drillstring_sim.distributed_config import (
-    DistributedPlantConfig,
-    distributed_config_from_params,
-    distributed_plant_params,
-)
-from drillstring_sim.distributed_plant import DistributedPlantCore
 from drillstring_sim.plant import Plant
 from drillstring_sim.plant_config import (
     PARAMETER_DOCS,
@@ -35,6 +26,15 @@ from drillstring_sim.plant_config import (
 )
 from drillstring_sim.plant_config import plant_parameter_specs as lumped_parameter_specs
 from drillstring_sim.plant_config import plant_params as lumped_params
+from drillstring_sim.wells.config import (
+    PARAMETER_DOCS as DISTRIBUTED_DOCS,
+)
+from drillstring_sim.wells.config import (
+    DistributedPlantConfig,
+    distributed_config_from_params,
+    distributed_plant_params,
+)
+from drillstring_sim.wells.plant import DistributedPlantCore
 
 #: Either model's configuration (both carry physics_step, publish_period, wob,
 #: initial_torque and the watchdog's and command limit's settings).

@@ -19,7 +19,7 @@ A scenario file names a ROS 2 parameter file for the plant and controller
 ``params_file`` may be a well preset (``config/wells/*.yaml``, ``string_model: distributed``):
 the plant is then the distributed string (:mod:`drillstring_sim.plant_models`), run with any
 registered controller. (The well scenarios' ``drive:`` block, MAIN.m's speed loop and its
-hand-over, runs offline only: :mod:`drillstring_sim.well_scenarios`.)
+hand-over, runs offline only: :mod:`drillstring_sim.wells.scenarios`.)
 
 The paper's scenarios are also embedded (:data:`PRESETS`), so the main job
 runs with no files at all; tests check the YAML files equal the presets.
@@ -169,7 +169,7 @@ def scenario_from_mapping(
     if "drive" in doc:
         raise ConfigError(f"{where}: drive = {doc['drive']!r}: a well scenario's drive (MAIN.m's "
                           "speed loop, handing over to the controller) runs offline only, in "
-                          "drillstring_sim.well_scenarios.run_well_scenario; drillstring-sim "
+                          "drillstring_sim.wells.scenarios.run_well_scenario; drillstring-sim "
                           "and drillstring-rig run a registered controller (controller: ...)")
     unknown = sorted(set(doc) - SCENARIO_KEYS)
     if unknown:

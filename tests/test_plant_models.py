@@ -11,8 +11,6 @@ import pytest
 
 from drillstring_common.errors import ConfigError
 from drillstring_control.pd import PDController, PDGains
-from drillstring_sim.distributed_config import DistributedPlantConfig, load_well
-from drillstring_sim.distributed_plant import DistributedPlantCore
 from drillstring_sim.plant import Plant
 from drillstring_sim.plant_config import PLANT_PARAMETERS, PlantConfig
 from drillstring_sim.plant_models import (
@@ -25,7 +23,9 @@ from drillstring_sim.plant_models import (
 )
 from drillstring_sim.scenario import Scenario, scenario_from_mapping
 from drillstring_sim.simulate import simulate
-from drillstring_sim.well_runs import controller_drive, run_well
+from drillstring_sim.wells.config import DistributedPlantConfig, load_well
+from drillstring_sim.wells.plant import DistributedPlantCore
+from drillstring_sim.wells.runs import controller_drive, run_well
 
 WELLS = Path(__file__).resolve().parents[1] / "config" / "wells"
 PRESETS = sorted(WELLS.glob("*.yaml"))

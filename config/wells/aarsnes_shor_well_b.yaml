@@ -4,7 +4,7 @@
 # BHA, inclination), MAIN.m (bit depth MD = 2500 m, mu = 0.3, fRat = 0.65, oThres = 1.5).
 # A ROS 2 parameter file for the plant node with string_model: distributed (SI units).
 #
-# Where this preset and the anchor's own simulation differ (see drillstring_sim.anchor_aarsnes_shor,
+# Where this preset and the anchor's own simulation differ (see drillstring_sim.wells.anchor,
 # which rebuilds the anchor's equivalent string for the validation tests):
 # * the BHA here is its four listed components (259.08 m in all, order assumed top-down:
 #   smallest OD first); the anchor averages them into one 230 m section (its Lc = 230) and its

@@ -2,9 +2,9 @@
 
 :class:`ObserverCore` reads one ``joint_states`` sample at a time (its header stamp, joint
 names, velocities and efforts) and feeds the surface part of it to a
-:class:`~drillstring_sim.observer.BitSpeedObserver`: the speed of the top-drive joint and the
+:class:`~drillstring_sim.wells.observer.BitSpeedObserver`: the speed of the top-drive joint and the
 torque-sub reading, which a distributed-string plant publishes as the effort of a probe at
-depth 0 (:mod:`drillstring_sim.distributed_plant`). The bit joint, if present, is never read.
+depth 0 (:mod:`drillstring_sim.wells.plant`). The bit joint, if present, is never read.
 
 Bad input is contained as in the plant and controller cores: a sample without the two
 joints, with non-finite values or with a stamp before the last one is rejected (counted,
@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from drillstring_common.checks import finite
 from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import TORQUE_SUB_JOINT
-from drillstring_sim.observer import BitEstimate, BitSpeedObserver
+from drillstring_sim.wells.observer import BitEstimate, BitSpeedObserver
 
 #: Joint whose velocity is the surface speed (the distributed plant's top joint).
 SPEED_JOINT = "top_drive"

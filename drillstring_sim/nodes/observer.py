@@ -3,7 +3,7 @@
 Subscribes ``joint_states`` (sensor_msgs/JointState) and ``wob`` (std_msgs/Float64, N, latched
 or from any publisher); publishes ``bit_velocity_estimate`` (std_msgs/Float64, rad/s) once per
 accepted joint_states message. The estimate is that of
-:class:`~drillstring_sim.observer.BitSpeedObserver` on the string of the well preset WELL
+:class:`~drillstring_sim.wells.observer.BitSpeedObserver` on the string of the well preset WELL
 (``config/wells/*.yaml``, the parameters it gives ``/drillstring/drillstring_plant``): the model
 is fed the top-drive speed (velocity of the joint ``--speed-joint``, default ``top_drive``) and
 the surface torque (effort of the joint ``--torque-joint``, default ``torque_sub``: a
@@ -29,9 +29,9 @@ from typing import Any
 from drillstring_common.cli import Stopper, run_node, startup
 from drillstring_common.ros import topics
 from drillstring_common.ros.node_main import node_ros_args, ros_node
-from drillstring_sim.distributed_config import load_well
 from drillstring_sim.nodes._observer_core import SPEED_JOINT, TORQUE_JOINT, ObserverCore
-from drillstring_sim.observer import BitSpeedObserver
+from drillstring_sim.wells.config import load_well
+from drillstring_sim.wells.observer import BitSpeedObserver
 
 PROG = "drillstring-observer"
 NODE = "drillstring_observer"

@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 
 from drillstring_common.errors import ParameterError
-from drillstring_sim.anchor_aarsnes_shor import AnchorSpeedLoop
-from drillstring_sim.distributed_config import load_well
-from drillstring_sim.distributed_plant import DistributedPlantCore
 from drillstring_sim.nodes._observer_core import RESTART_S, ObserverCore
-from drillstring_sim.observer import BitSpeedObserver
+from drillstring_sim.wells.anchor import AnchorSpeedLoop
+from drillstring_sim.wells.config import load_well
+from drillstring_sim.wells.observer import BitSpeedObserver
+from drillstring_sim.wells.plant import DistributedPlantCore
 
 WELL = Path(__file__).resolve().parents[2] / "config" / "wells" / "aarsnes_shor_well_b.yaml"
 WOB, CELL_TIME = 60e3, 4e-3

@@ -27,13 +27,13 @@ from drillstring_control.nodes._controller_core import (
     measurement_from_joint_state,
 )
 from drillstring_control.registry import ControllerSpec, surface_coupling
-from drillstring_sim.distributed_config import load_well
 from drillstring_sim.nodes._plant_node_core import PlantNodeCore
 from drillstring_sim.nodes._rig_core import controller_params, write_params_file
-from drillstring_sim.observer import BitSpeedObserver
 from drillstring_sim.plant_models import plant_params
 from drillstring_sim.scenario import load_scenario
 from drillstring_sim.simulate import simulate
+from drillstring_sim.wells.config import load_well
+from drillstring_sim.wells.observer import BitSpeedObserver
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(120)]
 

@@ -1,6 +1,6 @@
 """The distributed model against the anchor: Aarsnes & Shor (2018) on its own parameter files.
 
-Reference values (drillstring_sim.anchor_aarsnes_shor, with sources): the notebook
+Reference values (drillstring_sim.wells.anchor, with sources): the notebook
 ``python/main.ipynb`` of Open-Source-Drilling-Community/Aarsnes-and-Shor-Torsional-Model
 prints the break-away twist of Well B (cell 5) and stores the start-up's motor torque
 (fig20); ``MAIN.m`` defines the break-away torque ``tauMax``. The anchor's string is rebuilt
@@ -33,7 +33,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillstring_sim.anchor_aarsnes_shor import (
+from drillstring_sim.physics.distributed import DistributedStepper
+from drillstring_sim.physics.distributed_mesh import StringMesh
+from drillstring_sim.physics.distributed_statics import break_away, wind_up
+from drillstring_sim.wells.anchor import (
     WELL_B,
     WELL_B_CYCLE_MAXIMA,
     WELL_B_CYCLE_MINIMA,
@@ -41,11 +44,8 @@ from drillstring_sim.anchor_aarsnes_shor import (
     anchor_string,
     startup,
 )
-from drillstring_sim.distributed_config import DistributedPlantConfig, load_well
-from drillstring_sim.physics.distributed import DistributedStepper
-from drillstring_sim.physics.distributed_mesh import StringMesh
-from drillstring_sim.physics.distributed_statics import break_away, wind_up
-from drillstring_sim.well_runs import torque_cycles
+from drillstring_sim.wells.config import DistributedPlantConfig, load_well
+from drillstring_sim.wells.runs import torque_cycles
 
 WELLS = Path(__file__).resolve().parents[2] / "config" / "wells"
 TOL = {"early": 3e-3, "k284": 0.04, "max": 0.02, "min": 0.05, "period": 0.02}

@@ -9,17 +9,17 @@ import pytest
 from drillstring_common.errors import ConfigError
 from drillstring_common.ros.params_file import parse_params
 from drillstring_common.ros.topics import PLANT_FQN
-from drillstring_sim.distributed_config import (
+from drillstring_sim.plant_config import PlantConfig
+from drillstring_sim.plant_models import plant_config_for
+from drillstring_sim.scenario import node_values
+from drillstring_sim.wells.config import (
     DistributedPlantConfig,
     distributed_config_from_params,
     load_well,
 )
-from drillstring_sim.plant_config import PlantConfig
-from drillstring_sim.plant_models import plant_config_for
-from drillstring_sim.scenario import node_values
-from drillstring_sim.well_scenarios import load_well_scenario, well_scenario_from_mapping
+from drillstring_sim.wells.scenarios import load_well_scenario, well_scenario_from_mapping
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 WELLS = ROOT / "config" / "wells"
 
 PIPE = {"length": 1000.0, "od": 0.127, "id": 0.1086, "density": 7850.0,

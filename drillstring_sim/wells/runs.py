@@ -18,7 +18,7 @@ from drillstring_common.checks import positive
 from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
 from drillstring_control.base import Controller
-from drillstring_sim.distributed_plant import DistributedPlantCore, DistributedSample
+from drillstring_sim.wells.plant import DistributedPlantCore, DistributedSample
 
 #: ``drive(t, sample) -> torque`` N·m, called at each control instant.
 Drive = Callable[[float, DistributedSample], float]

@@ -2,7 +2,7 @@
 
 The keys are those of the 4-disk scenarios (:mod:`drillstring_sim.scenario`), with the
 plant parameters from a well preset, sampled control only, plus ``drive``: the start-up
-drive of Aarsnes & Shor's ``MAIN.m`` (:class:`~drillstring_sim.anchor_aarsnes_shor.AnchorSpeedLoop`)::
+drive of Aarsnes & Shor's ``MAIN.m`` (:class:`~drillstring_sim.wells.anchor.AnchorSpeedLoop`)::
 
     name: well_b_softspeed
     description: ...
@@ -34,15 +34,15 @@ from drillstring_common.errors import ConfigError, DrillStringError
 from drillstring_common.ros.params_file import load_params
 from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
 from drillstring_control.registry import ControllerSpec, is_stateful
-from drillstring_sim.anchor_aarsnes_shor import AnchorSpeedLoop
-from drillstring_sim.distributed_config import (
+from drillstring_sim.scenario import _check_schedule as check_schedule
+from drillstring_sim.scenario import node_values
+from drillstring_sim.wells.anchor import AnchorSpeedLoop
+from drillstring_sim.wells.config import (
     DistributedPlantConfig,
     distributed_config_from_params,
 )
-from drillstring_sim.distributed_plant import DistributedPlantCore, DistributedSample
-from drillstring_sim.scenario import _check_schedule as check_schedule
-from drillstring_sim.scenario import node_values
-from drillstring_sim.well_runs import Drive, WellRun, controller_drive, run_well
+from drillstring_sim.wells.plant import DistributedPlantCore, DistributedSample
+from drillstring_sim.wells.runs import Drive, WellRun, controller_drive, run_well
 
 WELL_SCENARIO_KEYS = frozenset({"name", "description", "params_file", "duration",
                                 "physics_step", "control_period", "plant", "drive",

@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 
 from drillstring_common.errors import ParameterError
-from drillstring_sim.observer import BitSpeedObserver
 from drillstring_sim.physics.friction import FrictionParams
-from drillstring_sim.well_scenarios import load_well_scenario, run_well_scenario
+from drillstring_sim.wells.observer import BitSpeedObserver
+from drillstring_sim.wells.scenarios import load_well_scenario, run_well_scenario
 
-SCENARIO = (Path(__file__).resolve().parents[1] / "config" / "wells" / "scenarios"
+SCENARIO = (Path(__file__).resolve().parents[2] / "config" / "wells" / "scenarios"
             / "well_b_softspeed.yaml")
 WOB = 60e3
 STICK_SLIP, CURED, CURED_SHORT = (10.0, 30.0), (60.0, 120.0), (60.0, 90.0)

@@ -12,13 +12,13 @@ import pytest
 from drillstring_common.errors import ParameterError
 from drillstring_control.registry import ControllerSpec
 from drillstring_control.softspeed import SoftSpeedController
-from drillstring_sim.distributed_config import load_well
-from drillstring_sim.distributed_plant import DistributedPlantCore
 from drillstring_sim.physics.model import SLIP_POS, STICK
-from drillstring_sim.well_runs import controller_drive, measurement, run_well, torque_cycles
-from drillstring_sim.well_scenarios import HandOver
+from drillstring_sim.wells.config import load_well
+from drillstring_sim.wells.plant import DistributedPlantCore
+from drillstring_sim.wells.runs import controller_drive, measurement, run_well, torque_cycles
+from drillstring_sim.wells.scenarios import HandOver
 
-WELLS = Path(__file__).resolve().parents[1] / "config" / "wells"
+WELLS = Path(__file__).resolve().parents[2] / "config" / "wells"
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Figures of a distributed-string run (:class:`~drillstring_sim.well_runs.WellRun`).
+"""Figures of a distributed-string run (:class:`~drillstring_sim.wells.runs.WellRun`).
 
 As :mod:`drillstring_sim.plotting`: every function takes a run and an optional target,
 returns the handles it made, never calls ``plt.show()``, and makes figures that are not
@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from drillstring_common.errors import ParameterError
-from drillstring_sim.well_runs import WellRun
+from drillstring_sim.wells.runs import WellRun
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -28,11 +28,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from drillstring_sim.distributed_config import DistributedPlantConfig
-from drillstring_sim.distributed_plant import DistributedPlantCore, DistributedSample
 from drillstring_sim.physics.distributed_params import DistributedString
 from drillstring_sim.physics.sections import Section
-from drillstring_sim.well_runs import WellRun, run_well
+from drillstring_sim.wells.config import DistributedPlantConfig
+from drillstring_sim.wells.plant import DistributedPlantCore, DistributedSample
+from drillstring_sim.wells.runs import WellRun, run_well
 
 #: The anchor's BHA length, m (parameters_Well*.m ``p.Lc = 230``).
 ANCHOR_BHA_LENGTH = 230.0

@@ -24,9 +24,9 @@ import numpy as np
 from drillstring_common.checks import finite, non_negative
 from drillstring_common.errors import ParameterError
 from drillstring_common.measurement import Measurement
-from drillstring_sim.distributed_config import DistributedPlantConfig
 from drillstring_sim.physics.distributed import DistributedStepper
 from drillstring_sim.physics.model import MODE_NAMES
+from drillstring_sim.wells.config import DistributedPlantConfig
 
 
 @dataclass(frozen=True)
