@@ -159,8 +159,11 @@ def test_console_in_chromium_plots_and_sets_wob_on_the_plant(console_rig, h, tmp
         # 20 kN through the slider's field and the button
         page.fill("#wob-field", "20")
         page.click("#wob-set")
-        page.wait_for_function("document.querySelector('#reply').className.includes('ok')")
+        # the reply line still shows the vd answer (also "ok") until the WOB's comes back
+        page.wait_for_function("document.querySelector('#reply').innerText.includes('20 kN')",
+                               timeout=15_000)
         assert "20 kN sent" in page.inner_text("#reply")
+        assert "ok" in page.get_attribute("#reply", "class")
         page.click("#ctrl-on")
         d = h.wait_for(lambda: (v := diag.get(plant)) and float(v["wob"]) == 20000.0 and v,
                        30, "the plant's /diagnostics to show WOB 20 kN")
