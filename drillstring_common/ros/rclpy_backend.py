@@ -535,15 +535,6 @@ class RclpyTransport(Transport):
         if not self._closed and self._nodes:
             self._nodes[0]._wake.trigger()
 
-    def _check_open(self) -> None:
-        if self._closed:
-            raise TransportError("rclpy transport is closed")
-
-    def close(self) -> None:
-        if self._closed:
-            return
-        for node in list(self._nodes):
-            node.close()
-        self._closed = True
+    def _leave(self) -> None:
         self._executor.shutdown()
         self._context.try_shutdown()

@@ -516,9 +516,25 @@ class Transport(ABC):
     def interrupt(self) -> None:
         """Make the current (or the next) spin call return early. Thread- and signal-safe."""
 
-    @abstractmethod
+    _closed: bool = False
+    _nodes: list
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise TransportError(f"{self.backend} transport is closed")
+
     def close(self) -> None:
         """Destroy every node and leave the domain; idempotent."""
+        if self._closed:
+            return
+        for node in list(self._nodes):
+            node.close()
+        self._closed = True
+        self._leave()
+
+    @abstractmethod
+    def _leave(self) -> None:
+        """Release the middleware once every node is closed (the backend's part of close)."""
 
     def __enter__(self) -> Transport:  # noqa: PYI034 (typing.Self needs Python 3.11)
         return self

@@ -98,6 +98,32 @@ def _client_id(user_data: str) -> str | None:
     return None
 
 
+
+def _endpoints(transport: Any, name: str, type_name: str, qos: QosProfile, user_data: str, *,
+               serve: bool, what: str) -> tuple[DataReader, DataWriter]:
+    """The reader and writer of one side of a service on its ``rq``/``rr`` topic pair.
+
+    A server (``serve``) reads requests and writes replies; a client the other way round.
+    ``user_data`` (``serviceid=…;`` / ``clientid=…;``) tags the endpoints as rmw_cyclonedds_cpp
+    does.
+    """
+    req_topic, rep_topic = names.dds_service_topics(name)
+
+    def endpoint(kind: type, topic: str, half: str) -> Any:
+        t = f"{type_name}_{half}"
+        return kind(transport._participant,
+                    transport._topic(topic, t, msgs.service_wire_class(t)),
+                    endpoint_qos(qos, t, user_data))
+
+    try:
+        if serve:
+            return (endpoint(DataReader, req_topic, "Request"),
+                    endpoint(DataWriter, rep_topic, "Response"))
+        writer = endpoint(DataWriter, req_topic, "Request")
+        return endpoint(DataReader, rep_topic, "Response"), writer
+    except DDSException as exc:
+        raise TransportError(f"cannot create {what}: {exc}") from exc
+
 class DdsService(Service):
     """One service: a request reader and a reply writer (see the module docstring).
 
@@ -125,22 +151,10 @@ class DdsService(Service):
         self._handler = handler
         self._cls = msgs.message_class(self.response_type)
         transport = node._transport
-        user_data = f"serviceid={sid};"
-        req_topic, rep_topic = names.dds_service_topics(name)
-        try:
-            self._reader = DataReader(
-                transport._participant,
-                transport._topic(req_topic, self.request_type,
-                                 msgs.service_wire_class(self.request_type)),
-                endpoint_qos(qos, self.request_type, user_data))
-            self._writer = DataWriter(
-                transport._participant,
-                transport._topic(rep_topic, self.response_type,
-                                 msgs.service_wire_class(self.response_type)),
-                endpoint_qos(qos, self.response_type, user_data))
-            self.conditions = [ReadCondition(self._reader, transport._any_state)]
-        except DDSException as exc:
-            raise TransportError(f"cannot create DDS service {name!r}: {exc}") from exc
+        self._reader, self._writer = _endpoints(transport, name, type_name, qos,
+                                                f"serviceid={sid};", serve=True,
+                                                what=f"DDS service {name!r}")
+        self.conditions = [ReadCondition(self._reader, transport._any_state)]
         self._reader_ref = self._reader._ref
         self.reader_gid, self.writer_gid = gid_of(self._reader), gid_of(self._writer)
         self._last_seq: dict[int, int] = {}  # client id -> newest sequence number answered
@@ -237,22 +251,10 @@ class DdsClient(Client):
         self._node = node
         self._req_cls = msgs.message_class(self.request_type)
         transport = node._transport
-        user_data = f"clientid={cid};"
-        req_topic, rep_topic = names.dds_service_topics(name)
-        try:
-            self._writer = DataWriter(
-                transport._participant,
-                transport._topic(req_topic, self.request_type,
-                                 msgs.service_wire_class(self.request_type)),
-                endpoint_qos(qos, self.request_type, user_data))
-            self._reader = DataReader(
-                transport._participant,
-                transport._topic(rep_topic, self.response_type,
-                                 msgs.service_wire_class(self.response_type)),
-                endpoint_qos(qos, self.response_type, user_data))
-            self.conditions = [ReadCondition(self._reader, transport._any_state)]
-        except DDSException as exc:
-            raise TransportError(f"cannot create DDS client of {name!r}: {exc}") from exc
+        self._reader, self._writer = _endpoints(transport, name, type_name, qos,
+                                                f"clientid={cid};", serve=False,
+                                                what=f"DDS client of {name!r}")
+        self.conditions = [ReadCondition(self._reader, transport._any_state)]
         self._reader_ref = self._reader._ref
         self.reader_gid, self.writer_gid = gid_of(self._reader), gid_of(self._writer)
         # the request header's client id: the writer's GUID folded to 64 bits (rmw uses the

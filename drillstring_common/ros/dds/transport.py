@@ -451,16 +451,7 @@ class DdsTransport(Transport):
         if not self._closed:
             self._guard.set(True)
 
-    def _check_open(self) -> None:
-        if self._closed:
-            raise TransportError("DDS transport is closed")
-
-    def close(self) -> None:
-        if self._closed:
-            return
-        for node in list(self._nodes):
-            node.close()
-        self._closed = True
+    def _leave(self) -> None:
         _open_transports.discard(self)
         delete_entity(self._participant)  # deletes every reader, writer and condition with it
 
