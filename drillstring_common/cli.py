@@ -116,6 +116,19 @@ def run_node(prog: str, body: Callable[[Stopper], int]) -> int:
         return _report(prog, e)
 
 
+def node_main(prog: str, body: Callable[[list[str], Stopper], int]
+              ) -> Callable[[Sequence[str] | None], int]:
+    """A node's ``main(argv=None)``: :func:`run_node` on ``body(argv, stopper)``, ``argv``
+    defaulting to ``sys.argv[1:]`` (the console scripts' and ``python -m``'s entry point)."""
+
+    def main(argv: Sequence[str] | None = None) -> int:
+        args = sys.argv[1:] if argv is None else list(argv)
+        return run_node(prog, lambda stopper: body(args, stopper))
+
+    main.__doc__ = f"Run {prog}; returns its exit status."
+    return main
+
+
 def _terminate(signum: int, frame: object) -> None:
     raise Terminated
 

@@ -34,7 +34,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from drillstring_common.checks import integer, positive
-from drillstring_common.cli import Stopper, run_node, startup
+from drillstring_common.cli import Stopper, node_main, startup
 from drillstring_common.errors import ParameterError
 from drillstring_common.ros import names, topics
 from drillstring_common.ros.node_main import node_ros_args, ros_node
@@ -269,9 +269,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    return run_node(PROG, lambda stopper: _body(argv, stopper))
+main = node_main(PROG, _body)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from drillstring_common.cli import Stopper, run_node, startup
+from drillstring_common.cli import Stopper, node_main, startup
 from drillstring_common.ros import topics
 from drillstring_common.ros.node_main import node_ros_args, ros_node
 from drillstring_sim.nodes._observer_core import SPEED_JOINT, TORQUE_JOINT, ObserverCore
@@ -125,9 +125,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    return run_node(PROG, lambda stopper: _body(argv, stopper))
+main = node_main(PROG, _body)
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from drillstring_common.cli import Stopper, run_node, startup
+from drillstring_common.cli import Stopper, node_main, startup
 from drillstring_common.errors import StartupError
 from drillstring_common.ros import topics
 from drillstring_common.ros.clock import TIME_MODES, check_rate
@@ -322,9 +322,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    return run_node(PROG, lambda stopper: _body(argv, stopper))
+main = node_main(PROG, _body)
 
 
 if __name__ == "__main__":

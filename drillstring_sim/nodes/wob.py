@@ -16,7 +16,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
-from drillstring_common.cli import EXIT_FAILED, Stopper, run_node, startup
+from drillstring_common.cli import EXIT_FAILED, Stopper, node_main, startup
 from drillstring_common.errors import ParameterError, StartupError
 from drillstring_common.ros import topics
 from drillstring_common.ros.node_main import ros_node
@@ -136,9 +136,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    return run_node(PROG, lambda stopper: _body(argv, stopper))
+main = node_main(PROG, _body)
 
 
 if __name__ == "__main__":
