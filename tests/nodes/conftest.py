@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import random
 from pathlib import Path
 
@@ -11,8 +12,13 @@ from node_procs import NodeProc, node_env
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = str(ROOT / "config" / "paper.yaml")
-# 201..232 stays clear of the transport tests' pid-derived 1..200; one id per test module
-_BASE = random.SystemRandom().randint(201, 226)
+# 201..232 stays clear of the transport tests' pid-derived 1..200; one id per test module.
+# DRILLSTRING_TEST_DOMAINS=LO-HI narrows the pool (two suites running side by side).
+_LO, _HI = (int(v) for v in os.environ.get("DRILLSTRING_TEST_DOMAINS", "201-232").split("-"))
+if not 0 <= _LO <= _HI - 5 <= 232 - 5:
+    raise pytest.UsageError(f"DRILLSTRING_TEST_DOMAINS={_LO}-{_HI}: need 0 <= LO, LO + 5 <= "
+                            "HI <= 232 (six domains)")
+_BASE = random.SystemRandom().randint(_LO, _HI - 5)
 _next = [0]
 
 
