@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pingpong-samples", type=int, default=3000)
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    base = random.SystemRandom().randint(100, 160) * 2 + 1  # odd: clear of the test domains
+    # odd ids 101..157 (+6): clear of the node tests' 201..232; every id must stay <= 232
+    base = random.SystemRandom().randint(50, 75) * 2 + 1
     jazzy = jazzy_env.available()
     floors = {"dds": dds_pingpong.run_pingpong(args.pingpong_samples, 200, domain_id=base)}
     if jazzy:

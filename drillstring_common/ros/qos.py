@@ -75,6 +75,16 @@ PARAMETER_EVENTS = QosProfile("keep_last", 1000, "reliable", "volatile")
 ROSOUT = QosProfile("keep_last", 1000, "reliable", "transient_local", lifespan=10.0)
 
 
+def lossless(offered: QosProfile) -> QosProfile:
+    """The reader QoS that matches a publisher offering ``offered`` and never drops.
+
+    Reliability and durability as offered (a RELIABLE reader does not match a BEST_EFFORT
+    writer, a TRANSIENT_LOCAL reader does not match a VOLATILE one; TRANSIENT_LOCAL fetches
+    the latched value), history KEEP_ALL so a slow take loop queues instead of losing.
+    """
+    return QosProfile("keep_all", max(offered.depth, 1), offered.reliability, offered.durability)
+
+
 def accepts(request: QosProfile, offer: QosProfile) -> bool:
     """Whether a reader requesting ``request`` matches a writer offering ``offer``.
 

@@ -271,12 +271,18 @@ class NodePort(Protocol):
 
 
 class LockstepGate:
-    """Lockstep's answer rule: after sample k, one command and every peer's ack for t_k.
+    """Lockstep's answer rule: after sample k, one command and every peer's ack covering t_k.
+
+    A peer's ack stamped t_h covers every sample up to t_h: it promises that the peer has
+    nothing to put in force before sample t_h + period. A peer that acks each sample as it
+    comes stamps it t_k; one that knows it has nothing due for a while (the rig's launcher,
+    between scheduled events) acks ahead and stays off the round trip until then.
 
     Parameters
     ----------
     peers : int
-        Acks on ``lockstep/ack`` to wait for per sample (the recorder, the replay ...), >= 0.
+        Peers on ``lockstep/ack`` (the launcher, the replay ...) whose acks must cover each
+        sample, >= 0.
     """
 
     def __init__(self, peers: int) -> None:
@@ -285,19 +291,27 @@ class LockstepGate:
         self.peers = peers
         self.t_ns: int | None = None
         self.commands = 0
-        self.acks: set[str] = set()
+        #: peer -> the latest sample time its acks cover (ns)
+        self.horizons: dict[str, int] = {}
 
     def sample_out(self, t_ns: int) -> None:
-        """Sample ``t_ns`` was published: answers to earlier samples no longer count."""
-        self.t_ns, self.commands, self.acks = int(t_ns), 0, set()
+        """Sample ``t_ns`` was published: commands for earlier samples no longer count."""
+        self.t_ns, self.commands = int(t_ns), 0
 
     def on_command(self) -> None:
         self.commands += 1
 
     def on_ack(self, t_ns: int, peer: str) -> None:
-        """A peer's ack; only one stamped with the current sample's time counts."""
-        if t_ns == self.t_ns:
-            self.acks.add(peer)
+        """A peer's ack covering the samples up to ``t_ns``; an older one changes nothing."""
+        t_ns = int(t_ns)
+        if t_ns > self.horizons.get(peer, -1):
+            self.horizons[peer] = t_ns
+
+    @property
+    def acks(self) -> set[str]:
+        """The peers whose acks cover the current sample."""
+        t = self.t_ns
+        return set() if t is None else {p for p, h in self.horizons.items() if h >= t}
 
     @property
     def answered(self) -> bool:

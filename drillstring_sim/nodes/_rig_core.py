@@ -124,6 +124,20 @@ class EventSchedule:
             self._next += 1
         return out
 
+    def ack_horizon(self, t_k_ns: int, end_ns: int) -> int:
+        """Latest sample the plant may pass without hearing from us, once ``due(t_k_ns)``
+        is played (the stamp of the launcher's lockstep ack, ns).
+
+        The next event is played on receipt of the first sample t_j with t_j + period >= its
+        time, so the plant must wait at t_j: it may pass every sample up to t_j - period.
+        With no event left, it may run to ``end_ns``.
+        """
+        if self._next >= len(self.events):
+            return max(int(t_k_ns), int(end_ns))
+        t_e, p = self.events[self._next].t_ns, self.period_ns
+        t_j = -(-(t_e - p) // p) * p  # the first multiple of the period >= t_e - period
+        return max(int(t_k_ns), t_j - p)
+
 
 class LiveResult:
     """Samples and commands as the launcher receives them, as a :class:`SimResult`.

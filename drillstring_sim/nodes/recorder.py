@@ -59,7 +59,7 @@ from drillstring_common.cli import EXIT_FAILED, EXIT_OK, Stopper, run_node, star
 from drillstring_common.errors import BagError, ParameterError, StartupError, UnknownNameError
 from drillstring_common.ros import cdr
 from drillstring_common.ros.node_main import node_ros_args
-from drillstring_common.ros.qos import QosProfile
+from drillstring_common.ros.qos import QosProfile, lossless
 from drillstring_common.ros.topics import ALL_TOPICS, CLOCK_TOPIC, DEFAULT_NAMESPACE, TopicSpec
 from drillstring_common.timebase import NS_PER_S, stamp_to_ns
 
@@ -99,16 +99,6 @@ def stamp_of(type_name: str, data: bytes) -> int | None:
     if sec < 0 or nanosec >= NS_PER_S:
         return None
     return stamp_to_ns(sec, nanosec)
-
-
-def recorder_qos(offered: QosProfile) -> QosProfile:
-    """The reader QoS that matches a publisher offering ``offered`` and never drops.
-
-    Reliability and durability as offered (a RELIABLE reader does not match a BEST_EFFORT
-    writer, a TRANSIENT_LOCAL reader does not match a VOLATILE one; TRANSIENT_LOCAL fetches
-    the latched value), history KEEP_ALL so a slow take loop queues instead of losing.
-    """
-    return QosProfile("keep_all", max(offered.depth, 1), offered.reliability, offered.durability)
 
 
 @dataclass
@@ -308,7 +298,7 @@ class Recorder:
         self._topics: dict[str, tuple[TopicSpec, Any]] = {}
         for name, spec in ordered:
             try:
-                sub = _subscribe(node, name, spec.type_name, recorder_qos(spec.qos), on_raw)
+                sub = _subscribe(node, name, spec.type_name, lossless(spec.qos), on_raw)
             except UnknownNameError as exc:  # a type the transport has no class for
                 self.skipped[name] = str(exc)
                 del self.stats[name]

@@ -16,7 +16,8 @@ exit-status table in ``drillstring_common.cli``).
 In lockstep (the default) the launcher is a lockstep peer of the plant: on
 ``joint_states(t_k)`` it publishes the events due at t_k+1 (a controller switch only once
 the command for t_k has been seen, so it cannot reach that command), waits until their
-readers have them, then acks t_k on ``lockstep/ack``. The run then reproduces
+readers have them, then acks on ``lockstep/ack`` every sample up to the one before the next
+event's (so between events the plant waits for the controller alone). The run then reproduces
 ``drillstring-sim`` in sampled mode with the publish period as control period, number for
 number.
 
@@ -47,6 +48,7 @@ from drillstring_common.progress import progress
 from drillstring_common.ros import topics
 from drillstring_common.ros.clock import TIME_MODES, check_rate
 from drillstring_common.ros.node_main import ros_node
+from drillstring_common.ros.qos import lossless
 from drillstring_common.ros.ros_args import RosArgs, parse_ros_args
 from drillstring_common.timebase import ns_to_s, s_to_ns
 from drillstring_sim.nodes._rig_core import (
@@ -140,6 +142,8 @@ class Launcher:
 
         self.msgs, self.node, self.lockstep, self.log = msgs, node, lockstep, log
         self.schedule = EventSchedule(sc, s_to_ns(sc.plant.publish_period))
+        self.end_ns = s_to_ns(sc.duration)
+        self.horizon_ns = -1  # the latest sample our last ack covers
         self.live = LiveResult(self.schedule.initial_wob)
         pub = node.create_publisher
         self.pub_wob = pub(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos)
@@ -149,10 +153,12 @@ class Launcher:
         if lockstep:
             self.pub_ack = pub(topics.LOCKSTEP_ACK.name, topics.LOCKSTEP_ACK.type_name,
                                topics.LOCKSTEP_ACK.qos)
+        # KEEP_ALL: between events the plant does not wait for us, so we queue, not lose
         node.create_subscription(topics.TABLE_TORQUE.name, topics.TABLE_TORQUE.type_name,
-                                 topics.TABLE_TORQUE.qos, lambda m: self.live.on_command(m.data))
+                                 lossless(topics.TABLE_TORQUE.qos),
+                                 lambda m: self.live.on_command(m.data))
         node.create_subscription(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
-                                 topics.JOINT_STATES.qos, self._on_joint_states)
+                                 lossless(topics.JOINT_STATES.qos), self._on_joint_states)
         self.first_ack = True
         self.unacked_events = 0
         self.pending: list[tuple[Any, int, list]] = []
@@ -164,21 +170,23 @@ class Launcher:
         t_ns = self.msgs.to_nanoseconds(js.header.stamp)
         k = len(self.live)
         self.live.on_sample(t_ns, js.name, js.position, js.velocity, js.effort)
-        self.pending.append((js.header.stamp, k, self.schedule.due(t_ns)))
+        events = self.schedule.due(t_ns)
+        if events or not self.lockstep or t_ns > self.horizon_ns:
+            self.pending.append((t_ns, k, events))
 
     def service(self) -> None:
         """Play the events of the samples received, and ack them (lockstep), in order."""
         while self.pending:
-            stamp, k, events = self.pending[0]
+            t_ns, k, events = self.pending[0]
             # An enable published while the controller is still computing the command for
             # sample k could be applied to that command: wait until it has been answered.
             if (self.lockstep and len(self.live.commands) < k + 1
                     and any(ev.kind == "enable" for ev in events)):
                 return
             self.pending.pop(0)
-            self._play(stamp, events)
+            self._play(t_ns, events)
 
-    def _play(self, stamp: Any, events: list) -> None:
+    def _play(self, t_ns: int, events: list) -> None:
         for ev in events:
             if ev.kind == "wob":
                 self.pub_wob.publish(self.msgs.Float64(data=float(ev.value)))
@@ -199,7 +207,10 @@ class Launcher:
         if self.first_ack:
             self.first_ack = False
             self.pub_ack.wait_for_subscribers(1, EVENT_ACK_TIMEOUT_S)
-        self.pub_ack.publish(self.msgs.Header(stamp=stamp, frame_id=self.node.name))
+        # acked ahead to the sample before the next event's: off the plant's round trip
+        self.horizon_ns = self.schedule.ack_horizon(t_ns, self.end_ns)
+        self.pub_ack.publish(self.msgs.Header(stamp=self.msgs.stamp_from_ns(self.horizon_ns),
+                                              frame_id=self.node.name))
 
 
 def _node_cmds(args: argparse.Namespace, sc: Scenario, params: Path, recorder: bool,
@@ -267,7 +278,8 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
                 bar.update_to(ns_to_s(live.t_ns[-1]))
             if procs.failed_early(exclude="plant"):
                 break
-        transport.spin_once(0.1)  # the last command
+        while transport.spin_once(0.1):  # what is still queued, the last command included
+            launcher.service()
         t_run = time.monotonic() - t_loop
         bar.close()
         ok = procs.stop_all()
@@ -289,7 +301,7 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
         if args.time_mode == "lockstep":  # every sample waits for our ack: none can be lost
             log.error("received %d samples, expected %d", n, expected)
             ok = False
-        else:  # a paced plant does not wait for a slow launcher (KEEP_LAST 10)
+        else:  # a paced plant does not wait for a slow launcher
             log.warning("received %d of %d samples (the launcher fell behind the plant)", n,
                         expected)
     if args.save_result and n:

@@ -82,7 +82,7 @@ class ScriptedPort:
         self.logs += self.core.drain_logs()
 
 
-def test_gate_needs_one_command_and_every_peer_ack_of_this_sample():
+def test_gate_needs_one_command_and_every_peer_ack_covering_this_sample():
     g = LockstepGate(2)
     g.sample_out(10)
     g.on_command()
@@ -94,6 +94,23 @@ def test_gate_needs_one_command_and_every_peer_ack_of_this_sample():
     assert g.answered
     g.sample_out(20)  # the next sample: nothing answered yet
     assert not g.answered and g.commands == 0 and not g.acks
+
+
+def test_an_ack_ahead_covers_every_sample_up_to_its_stamp():
+    g = LockstepGate(1)
+    g.sample_out(0)
+    g.on_command()
+    g.on_ack(30, "launcher")  # nothing to add before sample 40
+    for t in (0, 10, 20, 30):
+        g.sample_out(t)
+        g.on_command()
+        assert g.answered, t
+    g.on_ack(10, "launcher")  # an older ack does not pull the horizon back
+    g.sample_out(40)
+    g.on_command()
+    assert not g.answered
+    g.on_ack(40, "launcher")
+    assert g.answered
 
 
 @pytest.mark.parametrize("peers", [-1, 1.5, True, "2"])

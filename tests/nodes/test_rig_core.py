@@ -59,6 +59,36 @@ def test_event_schedule_hands_out_events_one_sample_ahead():
     assert s.due(10**15) == []
 
 
+@pytest.mark.parametrize("t_on, steps", [
+    (33.0, ((0.0, 25e3), (200.0, 20e3), (200.005, 15e3))),  # on and between grid points
+    (0.02, ((0.01, 1e3), (0.03, 2e3), (0.04, 3e3))),  # events on consecutive samples
+    (math.inf, ()),  # nothing to play: one ack covers the run
+])
+def test_acks_ahead_stop_the_plant_at_every_event_and_nowhere_else(t_on, steps):
+    """Walk the samples as the plant sends them: the launcher sees a sample only when its
+    last ack does not cover it; every event must be played on its own sample."""
+    sc = Scenario(name="x", controller=PDController(t_on=t_on), wob_schedule=steps)
+    s, end = EventSchedule(sc, 10 * MS), 300_000 * MS
+    due_at = {}  # sample -> events due there, from a schedule no ack walk touched
+    ref = EventSchedule(sc, 10 * MS)
+    for k in range(30_001):
+        if ev := ref.due(k * 10 * MS):
+            due_at[k * 10 * MS] = ev
+    horizon, acks, played = -1, [], {}
+    for k in range(30_001):
+        t = k * 10 * MS
+        if t <= horizon:  # the plant passes without waiting: nothing may be due here
+            assert t not in due_at
+            continue
+        played[t] = s.due(t)
+        horizon = s.ack_horizon(t, end)
+        acks.append(horizon)
+    assert {t: ev for t, ev in played.items() if ev} == due_at
+    assert horizon == end and acks == sorted(acks)
+    # one ack per sample with events due, and one for the first sample if it has none
+    assert len(acks) == len(due_at) + (0 not in due_at)
+
+
 @pytest.mark.parametrize("t_on, expect", [(0.0, 0.0), (-1.0, -1.0), (math.inf, math.inf)])
 def test_switch_at_or_before_start_or_never_is_a_parameter(t_on, expect):
     s = EventSchedule(Scenario(name="x", controller=PDController(t_on=t_on)), 10 * MS)

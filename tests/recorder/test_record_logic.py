@@ -13,9 +13,9 @@ import pytest
 
 from drillstring_common.errors import ParameterError
 from drillstring_common.ros import msgs
-from drillstring_common.ros.qos import CLOCK, DEFAULT, LATCHED, QosProfile
+from drillstring_common.ros.qos import CLOCK, DEFAULT, LATCHED, QosProfile, lossless
 from drillstring_sim.bag.qos_yaml import OfferedQos
-from drillstring_sim.nodes.recorder import Sequencer, recorder_qos, resolve_topics, stamp_of
+from drillstring_sim.nodes.recorder import Sequencer, resolve_topics, stamp_of
 from drillstring_sim.nodes.replay import merge_offers, parse_remaps, remap
 
 TYPES = {
@@ -134,9 +134,9 @@ def test_bad_clock_mode_is_rejected():
 
 
 def test_recorder_qos_matches_the_offer_and_keeps_all():
-    assert recorder_qos(DEFAULT) == QosProfile("keep_all", 10, "reliable", "volatile")
-    assert recorder_qos(LATCHED) == QosProfile("keep_all", 1, "reliable", "transient_local")
-    assert recorder_qos(CLOCK).reliability == "best_effort"  # matches best-effort /clock
+    assert lossless(DEFAULT) == QosProfile("keep_all", 10, "reliable", "volatile")
+    assert lossless(LATCHED) == QosProfile("keep_all", 1, "reliable", "transient_local")
+    assert lossless(CLOCK).reliability == "best_effort"  # matches best-effort /clock
 
 
 def test_resolve_topics_defaults_and_subsets():

@@ -254,7 +254,7 @@ class DdsAdaptiveSubscription(DdsSubscription):
 
     def refresh(self) -> bool:
         """Make readers for publishers no reader matches yet; returns whether it made one."""
-        from drillstring_common.ros.qos import accepts, adapt_to_offers
+        from drillstring_common.ros.qos import accepts, adapt_to_offers, lossless
 
         transport = self._node._transport
         offers = transport.publications(self.topic)
@@ -262,7 +262,7 @@ class DdsAdaptiveSubscription(DdsSubscription):
         if not missing:
             return False
         base = adapt_to_offers(missing if self._requests else offers)
-        request = QosProfile("keep_all", max(base.depth, 1), base.reliability, base.durability)
+        request = lossless(base)
         reader = _Reader(transport, self.topic, self.type_name, request)
         self._readers.append(reader)
         self._requests.append(request)
