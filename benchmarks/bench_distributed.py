@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from drillstring_sim.physics.distributed_statics import break_away
-from drillstring_sim.wells.anchor import AnchorSpeedLoop, startup
+from drillstring_sim.wells.anchor import main_speed_loop, startup
 from drillstring_sim.wells.config import load_well
 from drillstring_sim.wells.plant import DistributedPlantCore
-from drillstring_sim.wells.runs import run_well, torque_cycles
+from drillstring_sim.wells.runs import controller_drive, run_well, torque_cycles
 
 ROOT = Path(__file__).resolve().parents[1]
 WELL = ROOT / "config" / "wells" / "aarsnes_shor_synthetic.yaml"
@@ -41,7 +41,7 @@ def time_steps(cfg, steps: int) -> np.ndarray:
     """Wall time (s) of each of ``steps`` 1 ms advances, from a stick-slipping state."""
     core = DistributedPlantCore(replace(cfg, wob=80e3))
     # bring the string into rotation first (10 s under the anchor's speed loop)
-    run_well(core, AnchorSpeedLoop(target=6.0), 10.0, 0.01)
+    run_well(core, controller_drive(main_speed_loop(6.0), 0.01), 10.0, 0.01)
     core.set_torque(core.torque)
     out = np.empty(steps)
     clock = time.perf_counter

@@ -6,6 +6,9 @@ parameter names are those of the controller node ``drillstring_controller`` and 
 scenario's ``controller:`` block:
 
 * ``controller``: the law's registry name (read-only on the node: restart to change);
+* ``start_law``: ``none``, or a law that runs until ``t_on`` and hands over to the
+  controller bumplessly (:class:`~drillstring_control.handover.HandOver`; e.g.
+  ``speed_loop``, the drive's speed loop that brings a well up to speed), read-only;
 * the shared ``vd``, ``u0``, ``t_on``, ``torque_limit`` (:data:`~drillstring_control.base.SHARED`),
   for the laws that take them;
 * the drive's ``actuator.slew_rate``, ``actuator.lag``, ``actuator.delay`` (any non-zero
@@ -35,19 +38,31 @@ from drillstring_common.checks import non_negative
 from drillstring_common.errors import ConfigError, DrillStringError, UnknownNameError
 from drillstring_control import actuator
 from drillstring_control.actuator import Actuated
-from drillstring_control.base import SHARED, VD, Controller, LawParameter, StatefulController
+from drillstring_control.base import (
+    SHARED,
+    T_ON,
+    U0,
+    VD,
+    Controller,
+    LawParameter,
+    StatefulController,
+)
 from drillstring_control.constant import ConstantTorque
+from drillstring_control.handover import START_LAW, HandOver
 from drillstring_control.pd import PDController
 from drillstring_control.pid import PIDController
 from drillstring_control.softspeed import SoftSpeedController
+from drillstring_control.speedloop import SpeedLoopController
 from drillstring_control.ztorque import ZTorqueController
 
 #: Every law, by registry name.
 LAWS: dict[str, type[Controller]] = {
     cls.name: cls
     for cls in (PDController, ConstantTorque, PIDController, SoftSpeedController,
-                ZTorqueController)
+                ZTorqueController, SpeedLoopController)
 }
+#: ``start_law``'s values: none, or a law's name.
+NO_START_LAW = "none"
 
 CONTROLLER = LawParameter("controller", "pd",
                           f"control law: {', '.join(LAWS)} (restart to change)", read_only=True)
@@ -67,7 +82,7 @@ BIT_SPEED_SOURCE = LawParameter(
 
 #: Every parameter, in the order the controller node declares them.
 PARAMETERS: tuple[LawParameter, ...] = (
-    CONTROLLER, *SHARED, *actuator.PARAMETERS, SURFACE_STIFFNESS, SURFACE_DAMPING,
+    CONTROLLER, START_LAW, *SHARED, *actuator.PARAMETERS, SURFACE_STIFFNESS, SURFACE_DAMPING,
     BIT_SPEED_SOURCE,
     *(q for cls in LAWS.values() for q in cls.own),
 )
@@ -104,7 +119,17 @@ def build(params: Mapping[str, Any], *, where: str = "") -> Controller:
     """
     p = complete(params, where=where)
     try:
-        law = law_class(p["controller"]).from_params(p)
+        cls = law_class(p["controller"])
+        law = cls.from_params(p)
+        start = p[START_LAW.name]
+        if start != NO_START_LAW:
+            if not isinstance(start, str) or start not in LAWS:
+                raise UnknownNameError(f"{START_LAW.name} = {start!r}: must be "
+                                       f"{NO_START_LAW} or a law ({', '.join(LAWS)})")
+            # the start law runs from the first sample; the law, rebuilt at the hand-over,
+            # starts from the start law's last torque
+            law = HandOver(LAWS[start].from_params({**p, T_ON.name: 0.0}), law,
+                           lambda u0: cls.from_params({**p, U0.name: u0}))
         return Actuated.around(law, p) if actuator.needs_drive(p) else law
     except DrillStringError as e:
         raise ConfigError(f"{where + ': ' if where else ''}{e}") from None

@@ -18,8 +18,8 @@ A scenario file names a ROS 2 parameter file for the plant and controller
 
 ``params_file`` may be a well preset (``config/wells/*.yaml``, ``string_model: distributed``):
 the plant is then the distributed string (:mod:`drillstring_sim.plant_models`), run with any
-registered controller. (The well scenarios' ``drive:`` block, MAIN.m's speed loop and its
-hand-over, runs offline only: :mod:`drillstring_sim.wells.scenarios`.)
+registered controller, the start-up drive included (MAIN.m's speed loop ``speed_loop``, and
+``start_law`` for its hand-over to a law at ``t_on``: :mod:`drillstring_sim.wells.scenarios`).
 
 The paper's scenarios are also embedded (:data:`PRESETS`), so the main job
 runs with no files at all; tests check the YAML files equal the presets.
@@ -167,10 +167,10 @@ def scenario_from_mapping(
     if not isinstance(doc, Mapping):
         raise ConfigError(f"{where}: a scenario must be a map of keys")
     if "drive" in doc:
-        raise ConfigError(f"{where}: drive = {doc['drive']!r}: a well scenario's drive (MAIN.m's "
-                          "speed loop, handing over to the controller) runs offline only, in "
-                          "drillstring_sim.wells.scenarios.run_well_scenario; drillstring-sim "
-                          "and drillstring-rig run a registered controller (controller: ...)")
+        raise ConfigError(f"{where}: drive = {doc['drive']!r}: the start-up drive is a law, "
+                          "set in the controller block: controller: speed_loop (MAIN.m's speed "
+                          "loop throughout), or start_law: speed_loop (until the law's t_on, "
+                          "then the law)")
     unknown = sorted(set(doc) - SCENARIO_KEYS)
     if unknown:
         raise ConfigError(

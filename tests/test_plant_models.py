@@ -101,7 +101,7 @@ def test_a_well_scenario_runs_sampled_by_default():
     assert sc.control_mode == "sampled" and isinstance(sc.plant, DistributedPlantConfig)
     with pytest.raises(ConfigError, match="sampled control only"):
         replace(sc, control_mode="continuous")
-    with pytest.raises(ConfigError, match="drive .* runs offline only"):
+    with pytest.raises(ConfigError, match="drive .* is a law.*start_law: speed_loop"):
         scenario_from_mapping(_well_doc(drive={"law": "anchor_speed_loop"}))
     with pytest.raises(ConfigError, match="unknown distributed-plant parameter.*integrator"):
         scenario_from_mapping(_well_doc(integrator="expo"))

@@ -19,7 +19,7 @@ from those files are restated here in our terms (no code of theirs is used):
 * Its viscous term ``k_t`` enters as ``2 k_t Δt`` per unit time, ``Δt`` its sub-step:
   a damping rate ``2 k_t Δt`` (1/s), 0.0833 for Well B at 2500 m, 1000 cells.
 * ``MAIN.m`` starts the string from rest under a speed PI on the top drive
-  (:class:`AnchorSpeedLoop`), bit off bottom, and plots the motor torque with the
+  (the law ``speed_loop``, :mod:`drillstring_control.speedloop`), bit off bottom, and plots the motor torque with the
   analytic break-away torque ``tauMax`` and ``tauMin = tauMax (1 − 2 (1 − fRat))``.
 """
 
@@ -28,11 +28,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from drillstring_control.speedloop import SpeedLoopController
 from drillstring_sim.physics.distributed_params import DistributedString
 from drillstring_sim.physics.sections import Section
 from drillstring_sim.wells.config import DistributedPlantConfig
-from drillstring_sim.wells.plant import DistributedPlantCore, DistributedSample
-from drillstring_sim.wells.runs import WellRun, run_well
+from drillstring_sim.wells.plant import DistributedPlantCore
+from drillstring_sim.wells.runs import WellRun, controller_drive, run_well
 
 #: The anchor's BHA length, m (parameters_Well*.m ``p.Lc = 230``).
 ANCHOR_BHA_LENGTH = 230.0
@@ -116,40 +117,17 @@ def anchor_string(preset: DistributedString, *, extra_pi: bool = True,
 
 
 # --------------------------------------------------------------------- MAIN.m's start-up
-class AnchorSpeedLoop:
-    """MAIN.m's top-drive speed loop, as a sampled drive ``drive(t, sample) -> torque``.
-
-    Each 10 ms: the set-point follows the target through a first-order lag of 1 s
-    (``ω_sp += (ω_target − ω_sp) dt / 1 s``); the torque is ``kp (ω_sp − Ω) + ki I``
-    with the integral ``I`` of the error taken *before* this sample's error is added;
-    then ``I += dt (ω_sp − Ω)``. Ω is the top-drive speed.
-
-    Parameters
-    ----------
-    target : float, rad/s   (MAIN.m: 40 rpm)
-    kp : float, N·m·s/rad   (38e3)
-    ki : float, N·m/rad     (100e3)
-    dt : float, s           (0.01, the anchor's p.dt)
-    lag : float, s          (1 s: ``/(1/p.dt)`` per 10 ms step)
-    """
-
-    def __init__(self, target: float = 40.0 / 60.0 * 2.0 * math.pi, kp: float = 38e3,
-                 ki: float = 100e3, dt: float = 0.01, lag: float = 1.0) -> None:
-        self.target, self.kp, self.ki, self.dt, self.lag = target, kp, ki, dt, lag
-        self.setpoint = 0.0
-        self.integral = 0.0
-
-    def __call__(self, t: float, s: DistributedSample) -> float:
-        self.setpoint += (self.target - self.setpoint) * self.dt / self.lag
-        e = self.setpoint - s.velocity[0]
-        u = self.kp * e + self.ki * self.integral
-        self.integral += self.dt * e
-        return u
+def main_speed_loop(target: float = 40.0 / 60.0 * 2.0 * math.pi) -> SpeedLoopController:
+    """MAIN.m's top-drive speed loop from rest to ``target`` (rad/s; MAIN.m: 40 rpm): the
+    registered ``speed_loop`` law at its defaults (kp 38e3 N·m·s/rad, ki 100e3 N·m/rad,
+    1 s set-point lag, p.dt = 0.01 s), integral from 0, on from t = 0."""
+    return SpeedLoopController(vd=target, u0=0.0, t_on=0.0)
 
 
 def startup(cfg: DistributedPlantConfig, duration: float = 60.0,
             profile_period: float = 0.0) -> WellRun:
-    """MAIN.m's off-bottom start-up on ``cfg``'s string: from rest, :class:`AnchorSpeedLoop`
-    at 100 Hz, WOB 0."""
+    """MAIN.m's off-bottom start-up on ``cfg``'s string: from rest, its speed loop
+    (:func:`main_speed_loop`) at 100 Hz, WOB 0."""
     core = DistributedPlantCore(replace(cfg, wob=0.0))
-    return run_well(core, AnchorSpeedLoop(), duration, 0.01, profile_period=profile_period)
+    return run_well(core, controller_drive(main_speed_loop(), 0.01), duration, 0.01,
+                    profile_period=profile_period)

@@ -70,6 +70,7 @@ def test_gains_rejected():
 
 def test_registry():
     assert registry.law_class("pd") is PDController
-    assert list(registry.LAWS) == ["pd", "constant", "pid", "softspeed", "ztorque"]
+    assert list(registry.LAWS) == ["pd", "constant", "pid", "softspeed", "ztorque",
+                                   "speed_loop"]
     with pytest.raises(UnknownNameError, match="lqr.*valid: pd, constant"):
         registry.law_class("lqr")

@@ -20,10 +20,11 @@ import pytest
 
 from drillstring_common.errors import ParameterError
 from drillstring_sim.nodes._observer_core import RESTART_S, ObserverCore
-from drillstring_sim.wells.anchor import AnchorSpeedLoop
+from drillstring_sim.wells.anchor import main_speed_loop
 from drillstring_sim.wells.config import load_well
 from drillstring_sim.wells.observer import BitSpeedObserver
 from drillstring_sim.wells.plant import DistributedPlantCore
+from drillstring_sim.wells.runs import controller_drive
 
 WELL = Path(__file__).resolve().parents[2] / "config" / "wells" / "aarsnes_shor_well_b.yaml"
 WOB, CELL_TIME = 60e3, 4e-3
@@ -39,7 +40,7 @@ def torque_sub_well():
 def plant_samples(n: int) -> list:
     """The plant's first ``n`` samples, 10 ms apart, under the stiff loop at 100 rpm."""
     core = DistributedPlantCore(replace(torque_sub_well(), wob=WOB))
-    drive = AnchorSpeedLoop(target=10.471975511965976)
+    drive = controller_drive(main_speed_loop(10.471975511965976), 0.01)
     out = []
     for k in range(n):
         s = core.sample()

@@ -118,23 +118,25 @@ def test_preset_text_round_trip():
                          ids=lambda p: p.stem)
 def test_well_scenarios_load(path):
     sc = load_well_scenario(path)
-    assert sc.duration > 0 and sc.make_drive() is not None
+    assert sc.duration > 0 and sc.control_mode == "sampled" and sc.controller.build()
 
 
 @pytest.mark.parametrize(
     "doc, needle",
     [
-        ({"name": "x", "params_file": "aarsnes_shor_well_b.yaml", "duration": 1.0},
-         "give a drive, a controller or both"),
+        ({"name": "x", "params_file": "../paper.yaml", "duration": 1.0},
+         "params_file must be a well preset"),
         ({"name": "x", "params_file": "aarsnes_shor_well_b.yaml", "duration": 1.0,
-          "drive": {"law": "bang_bang"}}, "law: anchor_speed_loop"),
+          "drive": {"law": "anchor_speed_loop"}}, "controller: speed_loop"),
         ({"name": "x", "params_file": "aarsnes_shor_well_b.yaml", "duration": 1.0,
-          "drive": {"law": "anchor_speed_loop", "kd": 1.0}}, "unknown key.*kd"),
+          "controller": {"start_law": "bang_bang"}}, "start_law = 'bang_bang'"),
+        ({"name": "x", "params_file": "aarsnes_shor_well_b.yaml", "duration": 1.0,
+          "controller": {"controller": "constant", "start_law": "speed_loop"}},
+         "'constant' has none"),
         ({"name": "x", "params_file": "aarsnes_shor_well_b.yaml", "duration": 1.0,
           "controller": {"controller": "pd", "pd.k9": 1.0}}, "pd.k9"),
         ({"name": "x", "params_file": "aarsnes_shor_well_b.yaml", "duration": 1.0,
-          "wobble": 1}, "unknown well-scenario key"),
-        ({"name": "x", "duration": 1.0}, "params_file is required"),
+          "wobble": 1}, "unknown scenario key"),
     ],
 )
 def test_bad_well_scenarios_rejected(doc, needle):

@@ -16,7 +16,6 @@ from drillstring_sim.physics.model import SLIP_POS, STICK
 from drillstring_sim.wells.config import load_well
 from drillstring_sim.wells.plant import DistributedPlantCore
 from drillstring_sim.wells.runs import controller_drive, measurement, run_well, torque_cycles
-from drillstring_sim.wells.scenarios import HandOver
 
 WELLS = Path(__file__).resolve().parents[2] / "config" / "wells"
 
@@ -111,8 +110,11 @@ def test_run_well_records_the_held_command(cfg):
 
 
 def test_hand_over_is_bumpless(cfg):
-    law = SoftSpeedController(kp=1000.0, ki=3000.0, vd=5.0, u0=0.0, t_on=1.0)
-    drive = HandOver(lambda t, s: 12345.0, ControllerSpec.of(law), 0.01)
+    # a constant start law (u0) until t_on, then SoftSpeed (start_law, registry.build)
+    law = ControllerSpec.from_params({"controller": "softspeed", "start_law": "constant",
+                                      "u0": 12345.0, "vd": 5.0, "t_on": 1.0,
+                                      "softspeed.kp": 1000.0, "softspeed.ki": 3000.0}).build()
+    drive = controller_drive(law, 0.01)
     core = DistributedPlantCore(cfg)
     r = run_well(core, drive, 1.5, 0.01)
     k = int(np.argmax(r.t >= 1.0))

@@ -8,10 +8,13 @@ params_file: ../aarsnes_shor_well_b.yaml
 duration: 60.0                 # s: MAIN.m's T1
 physics_step: 0.001            # s
 control_period: 0.01           # s: MAIN.m's p.dt
-drive:
-  law: anchor_speed_loop
-  target: 4.1887902047863905   # rad/s: 40 rpm
-  kp: 38000.0                  # N m s/rad
-  ki: 100000.0                 # N m/rad
-  lag: 1.0                     # s: set-point lag
+controller:
+  controller: speed_loop       # MAIN.m's top-drive speed PI
+  vd: 4.1887902047863905       # rad/s: 40 rpm
+  u0: 0.0                      # N m
+  t_on: 0.0                    # s
+  speed_loop.kp: 38000.0       # N m s/rad
+  speed_loop.ki: 100000.0      # N m/rad
+  speed_loop.lag: 1.0          # s: set-point lag
+  speed_loop.period: 0.01      # s: MAIN.m's p.dt (its first set-point step)
 wob_schedule: []               # off bottom

@@ -7,5 +7,12 @@ params_file: ../aarsnes_shor_well_b.yaml
 duration: 120.0                # s
 physics_step: 0.001            # s
 control_period: 0.01           # s
-drive: {law: anchor_speed_loop, target: 10.471975511965976, kp: 38000.0, ki: 100000.0, lag: 1.0}
+controller:                    # MAIN.m's top-drive speed PI throughout
+  controller: speed_loop
+  vd: 10.471975511965976       # rad/s: 100 rpm
+  u0: 0.0                      # N m
+  t_on: 0.0                    # s
+  speed_loop.kp: 38000.0       # N m s/rad
+  speed_loop.ki: 100000.0      # N m/rad
+  speed_loop.lag: 1.0          # s: set-point lag
 wob_schedule: [[0.0, 60000.0]] # [t s, WOB N]: on bottom from the start

@@ -8,9 +8,13 @@ params_file: ../aarsnes_shor_well_b.yaml
 duration: 120.0
 physics_step: 0.001
 control_period: 0.01
-drive: {law: anchor_speed_loop, target: 10.471975511965976, kp: 38000.0, ki: 100000.0, lag: 1.0}
 controller:
   controller: ztorque
+  start_law: speed_loop        # MAIN.m's speed PI until t_on, then the law (bumpless)
+  u0: 0.0                      # N m: the speed loop's integral starts empty
+  speed_loop.kp: 38000.0       # N m s/rad
+  speed_loop.ki: 100000.0      # N m/rad
+  speed_loop.lag: 1.0          # s: set-point lag
   vd: 10.471975511965976       # rad/s
   t_on: 30.0                   # s
   ztorque.kp: 2491.2781636644   # N m s/rad: 5 zeta
