@@ -175,7 +175,7 @@ class Procs:
             return None
 
     def stop_all(self) -> bool:
-        """Stop plant, controller, recorder, then the live views; True if every node exited
+        """Stop plant, controller, observer, recorder, then the live views; True if every node exited
         with status 0.
 
         Each gets SIGTERM: a node running stops as on Ctrl-C (the recorder closes its bag),
@@ -184,7 +184,7 @@ class Procs:
         recorder first gets :data:`RECORDER_DRAIN_S` to take the last messages.
         """
         ok = True
-        for name in ("plant", "controller", "recorder", *VIEW_MODULES):
+        for name in ("plant", "controller", "observer", "recorder", *VIEW_MODULES):
             if name not in self.procs:
                 continue
             # at the end of a run the recorder takes the last messages first; interrupted, the

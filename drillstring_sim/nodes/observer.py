@@ -35,6 +35,8 @@ from drillstring_sim.wells.observer import BitSpeedObserver
 
 PROG = "drillstring-observer"
 NODE = "drillstring_observer"
+#: Longest wait for a bit_velocity_estimate subscriber before the first estimate (s).
+FIRST_MATCH_TIMEOUT_S = 5.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cell-time", type=float, metavar="S",
                    help="grid of the observer's string: one element per S s of wave travel "
                    "(default: the preset's physics step)")
+    p.add_argument("--cells", type=int, metavar="N",
+                   help="or: N elements (as the plant's cells parameter)")
     p.add_argument("--speed-joint", default=SPEED_JOINT, metavar="NAME",
                    help=f"joint whose velocity is the surface speed (default {SPEED_JOINT})")
     p.add_argument("--torque-joint", default=TORQUE_JOINT, metavar="NAME",
@@ -75,6 +79,7 @@ class ObserverNode:
                                                topics.JOINT_STATES.qos, self.pending_js.append)
         spec = topics.BIT_VELOCITY_ESTIMATE
         self.pub = node.create_publisher(spec.name, spec.type_name, spec.qos)
+        self.first = True
 
     def _process(self) -> None:
         # set-points before the samples that arrived with them (no order between topics)
@@ -87,6 +92,10 @@ class ObserverNode:
             est = self.core.on_joint_state(self.msgs.to_seconds(js.header.stamp), js.name,
                                            js.velocity, js.effort)
             if est is not None:
+                if self.first:  # a controller waiting for its estimate must get the first
+                    self.first = False
+                    if not self.pub.wait_for_subscribers(1, FIRST_MATCH_TIMEOUT_S):
+                        self.log.info("no bit_velocity_estimate subscriber yet")
                 self.pub.publish(self.msgs.Float64(data=est.bit_speed))
         for level, text in self.core.drain_logs():
             self.log.log(level, text)
@@ -100,9 +109,11 @@ class ObserverNode:
                 self._process()
 
 
-def _core(args: argparse.Namespace) -> ObserverCore:
-    cfg = load_well(args.well)
-    obs = BitSpeedObserver(cfg.string, cell_time=args.cell_time, physics_step=cfg.physics_step,
+def _core(args: argparse.Namespace, namespace: str) -> ObserverCore:
+    # the plant's parameters in WELL: a preset's (/**/drillstring_plant) or a rig's params file
+    cfg = load_well(args.well, fqn=f"{namespace.rstrip('/')}/{topics.PLANT_NODE}")
+    obs = BitSpeedObserver(cfg.string, cells=args.cells, cell_time=args.cell_time,
+                           physics_step=cfg.physics_step,
                            wob=cfg.wob if args.wob is None else args.wob)
     return ObserverCore(obs, speed_joint=args.speed_joint, torque_joint=args.torque_joint)
 
@@ -110,8 +121,8 @@ def _core(args: argparse.Namespace) -> ObserverCore:
 def _body(argv: Sequence[str], stopper: Stopper) -> int:
     ra = node_ros_args(argv, NODE)
     args = build_parser().parse_args(ra.rest)
-    core = startup(lambda: _core(args))  # a bad preset is bad input, before any DDS
     namespace = args.namespace or topics.DEFAULT_NAMESPACE
+    core = startup(lambda: _core(args, namespace))  # a bad preset: bad input, before any DDS
     with ros_node(args, ra, stopper, NODE, namespace) as node:
         startup(lambda: node.declare_parameters([]))
         log = node.get_logger()

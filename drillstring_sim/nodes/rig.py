@@ -25,7 +25,11 @@ and ``out/fig3_pd.png`` and printing the metrics summary.
 
 SCENARIO is a scenario YAML file or a preset name (fig2_open_loop, fig3_pd, fig5_wob_steps);
 a scenario whose params_file is a well preset (config/wells/*.yaml) runs the distributed
-string (sampled control).
+string (sampled control; its start-up drive is a law, ``speed_loop``, and ``start_law`` hands
+over to the controller at ``t_on``). If the controller takes
+``sensor.bit_speed_source: estimate`` (or with ``--observer``), the rig also starts
+``drillstring-observer`` on the scenario's string and grid; in lockstep the controller waits
+for the estimate computed from each sample, so the run is as deterministic as without it.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from __future__ import annotations
 import argparse
 import logging
 import shlex
+import subprocess
 import sys
 import tempfile
 import time
@@ -49,6 +54,7 @@ from drillstring_common.ros.clock import TIME_MODES, check_rate
 from drillstring_common.ros.node_main import ros_node
 from drillstring_common.ros.ros_args import RosArgs, parse_ros_args
 from drillstring_common.timebase import ns_to_s, s_to_ns
+from drillstring_control import registry
 from drillstring_sim.nodes._rig_core import (
     EventSchedule,
     LiveResult,
@@ -58,6 +64,7 @@ from drillstring_sim.nodes._rig_core import (
 from drillstring_sim.nodes._rig_procs import Procs
 from drillstring_sim.plant_models import plant_params
 from drillstring_sim.scenario import Scenario, load_scenario
+from drillstring_sim.wells.config import DistributedPlantConfig
 
 PROG = "drillstring-rig"
 NODE = "drillstring_rig"
@@ -89,6 +96,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "--cpu 1' in wall mode)")
     p.add_argument("--controller-args", default="", metavar="'ARGS'",
                    help="more options for drillstring-controller, one string")
+    p.add_argument("--observer", action="store_true",
+                   help="also start drillstring-observer (bit_velocity_estimate) for a well "
+                   "scenario; started anyway when the controller takes "
+                   "sensor.bit_speed_source: estimate")
     p.add_argument("--foxglove", action="store_true",
                    help="also start drillstring-foxglove (ws://127.0.0.1:PORT, for the "
                    "Foxglove app; layout config/foxglove/rig.json)")
@@ -122,6 +133,10 @@ def _scenario(args: argparse.Namespace) -> Scenario:
     if s_to_ns(sc.duration) % period_ns:
         raise StartupError(f"duration = {sc.duration!r} s: must be a whole number of publish "
                            f"periods ({sc.plant.publish_period!r} s)")
+    if wants_observer(sc, args.observer) and not isinstance(sc.plant, DistributedPlantConfig):
+        raise StartupError(f"{sc.name}: drillstring-observer (--observer, or the controller's "
+                           "sensor.bit_speed_source: estimate) needs a well preset's string "
+                           "(string_model: distributed)")
     _node_args("--plant-args", args.plant_args)
     _node_args("--controller-args", args.controller_args)
     for out in (args.output, args.plot, args.save_result):
@@ -202,19 +217,38 @@ class Launcher:
         self.pub_ack.publish(self.msgs.Header(stamp=stamp, frame_id=self.node.name))
 
 
+def wants_observer(sc: Scenario, asked: bool = False) -> bool:
+    """Whether the rig starts drillstring-observer: asked for, or the controller reads the
+    bit speed from its estimate."""
+    return asked or registry.bit_speed_source(sc.controller.values()) == "estimate"
+
+
+def _observer_cmd(args: argparse.Namespace, sc: Scenario, params: Path) -> list[str]:
+    """The observer on the scenario's string and grid (its plant parameters in ``params``)."""
+    cfg = sc.plant
+    grid = (["--cell-time", repr(cfg.cell_time)] if cfg.cell_time > 0
+            else ["--cells", str(cfg.cells)])
+    return [sys.executable, "-m", "drillstring_sim.nodes.observer", str(params), *grid,
+            "--namespace", args.namespace, "--backend", args.backend]
+
+
 def _node_cmds(args: argparse.Namespace, sc: Scenario, params: Path, recorder: bool,
-               ) -> tuple[list[str], list[str]]:
+               observer: bool = False) -> tuple[list[str], list[str]]:
     common = ["--backend", args.backend]
     ros = ["--ros-args", "--params-file", str(params), "-r", f"__ns:={args.namespace}"]
     sim_time = ["-p", "use_sim_time:=true"] if args.time_mode != "wall" else []
-    controller = [sys.executable, "-m", "drillstring_control.nodes.controller", *common,
+    # lockstep on the estimate: each measurement waits for its estimate as long as the plant
+    # waits for the command (a stale estimate would make the run depend on the machine)
+    wait = (["--estimate-wait", repr(args.startup_timeout)]
+            if args.time_mode == "lockstep" and wants_observer(sc) else [])
+    controller = [sys.executable, "-m", "drillstring_control.nodes.controller", *common, *wait,
                   *_node_args("--controller-args", args.controller_args), *ros, *sim_time]
     plant = [sys.executable, "-m", "drillstring_sim.nodes.plant", *common,
              "--time-mode", args.time_mode, "--rate", repr(args.rate),
              "--duration", repr(sc.duration),
              "--lockstep-peers", "1" if args.time_mode == "lockstep" else "0",
-             # controller + launcher (+ recorder)
-             "--wait-subscribers", str(2 + int(recorder)),
+             # controller + launcher (+ recorder, + observer)
+             "--wait-subscribers", str(2 + int(recorder) + int(observer)),
              "--wait-timeout", repr(args.startup_timeout),
              *_node_args("--plant-args", args.plant_args), *ros]
     return controller, plant
@@ -246,13 +280,17 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
         recording = False
         if args.output:
             recording = procs.start_recorder(args.output, args.namespace, args.startup_timeout)
-        controller_cmd, plant_cmd = _node_cmds(args, sc, params, recording)
+        observer = wants_observer(sc, args.observer)
+        controller_cmd, plant_cmd = _node_cmds(args, sc, params, recording, observer)
         if not stopper.stopped:  # (stopped while the recorder started: start no more)
             for view in ("foxglove", "console"):
                 if getattr(args, view):  # live views: beside the nodes, not lockstep peers
                     procs.start_view(view, args.namespace, args.backend,
                                      getattr(args, f"{view}_port"))
             procs.start("controller", controller_cmd)
+            if observer:  # a lockstep peer in effect: the controller waits for its estimate
+                procs.start("observer", _observer_cmd(args, sc, params),
+                            stdout=subprocess.DEVNULL)
             procs.start("plant", plant_cmd)
             log.info("%s: %g s, %s mode%s, physics step %g s, publish period %g s", sc.name,
                      sc.duration, args.time_mode,

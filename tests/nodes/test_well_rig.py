@@ -1,14 +1,14 @@
 """The distributed string on the rig's nodes, over DDS on loopback.
 
-- ``drillstring-rig`` in lockstep on a well scenario (Well B, coarse grid, Z-Torque reading
-  the torque sub, a WOB step) equals ``drillstring-sim`` of it float for float, every joint's
-  effort included;
-- surface-only PD: plant, ``drillstring-observer`` and a controller that takes
-  ``bit_velocity_estimate`` instead of the bit joint, in lockstep: the run equals its
-  offline twin (the same cores, no DDS) float for float, and the bit, stuck at start-up,
-  never sticks again and its torsional swing halves.
+- ``drillstring-rig`` in lockstep on a well scenario (Well B, coarse grid, MAIN.m's speed loop
+  handing over to Z-Torque reading the torque sub, a WOB step) equals ``drillstring-sim`` of
+  it float for float, every joint's effort included;
+- surface-only PD: ``drillstring-rig`` on a scenario whose controller takes
+  ``bit_velocity_estimate`` starts ``drillstring-observer`` beside plant and controller; in
+  lockstep the run equals its offline twin (the same cores, no DDS) float for float, and the
+  bit, stuck at start-up, never sticks again and its torsional swing halves.
 
-Domains 231 and 232 (the ids this module was given; the RTPS port mapping ends at 232).
+Domains from the ``domain`` fixture (``DRILLSTRING_TEST_DOMAINS``).
 """
 
 from __future__ import annotations
@@ -28,8 +28,6 @@ from drillstring_control.nodes._controller_core import (
 )
 from drillstring_control.registry import ControllerSpec, surface_coupling
 from drillstring_sim.nodes._plant_node_core import PlantNodeCore
-from drillstring_sim.nodes._rig_core import controller_params, write_params_file
-from drillstring_sim.plant_models import plant_params
 from drillstring_sim.scenario import load_scenario
 from drillstring_sim.simulate import simulate
 from drillstring_sim.wells.config import load_well
@@ -38,28 +36,28 @@ from drillstring_sim.wells.observer import BitSpeedObserver
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(120)]
 
 WELL = Path(__file__).resolve().parents[2] / "config" / "wells" / "aarsnes_shor_well_b.yaml"
-RIG_DOMAIN, ESTIMATE_DOMAIN = 231, 232
-
+T_ON = 1.5  # s: the speed loop hands over to Z-Torque
 ZTORQUE_SCENARIO = f"""\
 name: well_b_ztorque_short
-description: Well B on a 10 ms grid, Z-Torque from rest, WOB 60 -> 40 kN at 3 s
+description: Well B on a 10 ms grid, speed loop then Z-Torque from 1.5 s, WOB 60 -> 40 kN at 3 s
 params_file: {WELL}
 duration: 5.0
 control_period: 0.01
 plant: {{cell_time: 0.01}}
-controller: {{controller: ztorque, vd: 10.47, u0: 0.0, t_on: 0.0, ztorque.kp: 2491.3,
-             ztorque.ki: 3391.5, ztorque.impedance: 498.26, ztorque.tau_f: 1.85}}
+controller: {{controller: ztorque, start_law: speed_loop, vd: 10.47, u0: 0.0, t_on: {T_ON},
+             ztorque.kp: 2491.3, ztorque.ki: 3391.5, ztorque.impedance: 498.26,
+             ztorque.tau_f: 1.85}}
 wob_schedule: [[0.0, 60000.0], [3.0, 40000.0]]
 """
 
 
-def test_well_scenario_on_the_lockstep_rig_equals_offline(h, tmp_path):
+def test_well_scenario_on_the_lockstep_rig_equals_offline(h, domain, tmp_path):
     path = tmp_path / "well.yaml"
     path.write_text(ZTORQUE_SCENARIO)
     out = tmp_path / "live.npz"
     cp = subprocess.run(
         [sys.executable, "-m", "drillstring_sim.nodes.rig", str(path), "--save-result",
-         str(out), "-q"], env=h.node_env(RIG_DOMAIN), cwd=tmp_path, capture_output=True,
+         str(out), "-q"], env=h.node_env(domain), cwd=tmp_path, capture_output=True,
         text=True, timeout=110, check=False)
     assert cp.returncode == 0, cp.stdout + cp.stderr
     assert "distributed string (top_drive, torque_sub, pipe_1000m, bha_top, bit)" in cp.stderr
@@ -77,8 +75,13 @@ def test_well_scenario_on_the_lockstep_rig_equals_offline(h, tmp_path):
         assert got.shape == want.shape, name
         assert np.array_equal(got, want), f"{name}: max error {np.max(np.abs(got - want))}"
     assert set(r.wob) == {60e3, 40e3}
-    # Z-Torque read the torque sub: the surface torque moved the command
-    assert np.ptp(r.effort[:, 1]) > 1e3 and np.ptp(r.table_torque) > 1e3
+    # MAIN.m's loop from rest: first command kp r_0, r_0 one lag step; the rig played the
+    # hand-over on controller/enable at 1.5 s (the node held t_on = inf)
+    assert live["commands"][0] == 38e3 * (0.0 + (10.47 - 0.0) * 0.01 / 1.0)
+    assert "controller enabled" in cp.stderr
+    # Z-Torque read the torque sub: after the hand-over the surface torque moved the command
+    k = round(T_ON / 0.01)
+    assert np.ptp(r.effort[k:, 1]) > 1e3 and np.ptp(r.table_torque[k:]) > 1e3
 
 
 # --- surface-only PD on the estimate --------------------------------------------------------
@@ -118,44 +121,30 @@ def offline_twin(cfg, spec: ControllerSpec, n: int) -> tuple[np.ndarray, np.ndar
     return bit, cmd
 
 
-def test_surface_only_pd_on_the_estimate_frees_the_bit(nodes, h, tmp_path):
-    from cyclonedds.domain import Domain, DomainParticipant
-    from cyclonedds.sub import DataReader
-    from cyclonedds.topic import Topic
-    from dds_peer import RAW_LOOPBACK, RawFloat64, RawJointState, raw_qos
-
+def test_the_rig_runs_surface_only_pd_with_its_observer(h, domain, tmp_path):
     cfg = replace(load_well(WELL), cell_time=CELL_TIME, wob=WOB)
     spec = ControllerSpec.from_params(PD)
-    params = write_params_file(tmp_path / "params.yaml", plant_params(cfg),
-                               controller_params(spec))
-    ros = ["--ros-args", "--params-file", str(params)]
-    d = ESTIMATE_DOMAIN
-    _dom = Domain(d, RAW_LOOPBACK)
-    dp = DomainParticipant(d)
-    js_r = DataReader(dp, Topic(dp, "rt/drillstring/joint_states", RawJointState),
-                      raw_qos(keep_all=True))
-    cmd_r = DataReader(dp, Topic(dp, "rt/drillstring/table_torque", RawFloat64),
-                       raw_qos(keep_all=True))
-    observer = nodes(d, "observer", "drillstring_sim.nodes.observer", str(params),
-                     "--cell-time", str(CELL_TIME), "--backend", "dds")
-    controller = nodes(d, "controller", "drillstring_control.nodes.controller", "--backend",
-                       "dds", "--estimate-wait", "10", *ros)
-    plant = nodes(d, "plant", "drillstring_sim.nodes.plant", "--backend", "dds",
-                  "--time-mode", "lockstep", "--duration", repr(DURATION),
-                  "--wait-subscribers", "3", *ros)
+    path = tmp_path / "pd_estimate.yaml"
+    path.write_text(f"""\
+name: well_b_pd_estimate
+params_file: {WELL}
+duration: {DURATION}
+control_period: 0.01
+plant: {{cell_time: {CELL_TIME}, wob: {WOB}}}
+controller: {PD}
+""")
+    out = tmp_path / "live.npz"
+    cp = subprocess.run(
+        [sys.executable, "-m", "drillstring_sim.nodes.rig", str(path), "--save-result",
+         str(out), "-q"], env=h.node_env(domain), cwd=tmp_path, capture_output=True,
+        text=True, timeout=110, check=False)
+    assert cp.returncode == 0, cp.stdout + cp.stderr
     n = s_to_ns(DURATION) // s_to_ns(cfg.publish_period)
     twin_bit, twin_cmd = offline_twin(cfg, spec, n)
-    h.wait_for(lambda: plant.proc.poll() is not None, 100, "the plant's end")
-    assert plant.proc.returncode == 0, plant.output()
-    samples, commands = [], []
-    h.wait_for(lambda: (samples.extend(js_r.take(N=10_000)) or len(samples) > n)
-               and (commands.extend(cmd_r.take(N=10_000)) or len(commands) > n), 20,
-               "every sample and command")
-    for p in (controller, observer):
-        assert p.stop() == 0, p.output()
-    assert "bit speed estimate" in controller.output() and "missed_commands 0" in plant.output()
-    live_bit = np.array([s.velocity[-1] for s in samples])
-    live_cmd = np.array([c.data for c in commands])
+    live = dict(np.load(out))
+    live_bit, live_cmd = live["velocity"][:, -1], live["commands"]
+    assert "bit speed estimate" in cp.stderr and "missed_commands 0" in cp.stderr
+    assert "estimates 3001, rejected_estimates 0" in cp.stderr, cp.stderr
     assert np.array_equal(live_bit, twin_bit) and np.array_equal(live_cmd, twin_cmd)
     # physics: stuck at start-up, then the bit never sticks again and the torsional swing
     # (period about 5 s) halves from 5-10 s to 25-30 s (offline: 38 -> 20 rad/s), about
