@@ -4,7 +4,7 @@ For each well scenario (config/wells/scenarios) the plant runs offline at its pr
 resolution; the observer (drillstring_sim.wells.observer.BitSpeedObserver) is fed what the rig
 publishes every 10 ms: top-drive speed and surface torque (and the WOB set-point). Its
 estimate is compared with the true bit speed over two windows: while the bit stick-slips
-and after a law has cured it (or, for the start-up, while the whole string stick-slips off
+and after a law has cured it (PD: while it runs, without curing it; or, for the start-up, while the whole string stick-slips off
 bottom). The naive estimate "bit speed = top-drive speed" is shown for scale.
 
 Cases: the observer's model equal to the plant's (same grid, or a grid twice as coarse);
@@ -34,6 +34,8 @@ WINDOWS = {
     "well_b_stick_slip": (("stick-slip", 10.0, 120.0),),
     "well_b_softspeed": (("stick-slip", 10.0, 30.0), ("cured", 60.0, 120.0)),
     "well_b_ztorque": (("stick-slip", 10.0, 30.0), ("cured", 60.0, 120.0)),
+    # PD (eq. 3, true bit speed and angle) from 30 s does not cure this string at 100 rpm
+    "well_b_pd": (("stick-slip", 10.0, 30.0), ("under PD", 60.0, 120.0)),
     "well_b_startup": (("off-bottom start-up", 5.0, 60.0),),
 }
 

@@ -26,8 +26,11 @@ ROOT = Path(__file__).resolve().parents[1]
 PREFIX = Path(os.environ.get("DRILLSTRING_JAZZY_PREFIX", "/opt/jazzy"))
 SKIP_REASON = (f"no ROS 2 Jazzy at {PREFIX} (run ../shared/jazzy/install.sh; .ci/run does)")
 #: Domains of the Jazzy tests: even ids 170..198, clear of the node tests' 201..232 and of the
-#: odd ids the transport tests give a raw Cyclone domain of their own in this process.
-_IDS = list(range(170, 200, 2))
+#: odd ids the transport tests give a raw Cyclone domain of their own in this process;
+#: DRILLSTRING_TEST_DOMAINS=LO-HI narrows them to the even ids in that range (suites side by
+#: side, as for the node tests).
+_LO, _HI = (int(v) for v in os.environ.get("DRILLSTRING_TEST_DOMAINS", "170-199").split("-"))
+_IDS = [d for d in range(170, 200, 2) if _LO <= d <= _HI] or list(range(170, 200, 2))
 random.SystemRandom().shuffle(_IDS)
 _next = [0]
 

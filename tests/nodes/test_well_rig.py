@@ -155,3 +155,10 @@ controller: {PD}
     assert np.min(live_bit[t >= 5.0]) > 5.0
     assert np.ptp(late) < 0.6 * np.ptp(early)
     assert 20.0 < np.mean(late) < PD["vd"]
+
+
+def test_the_observer_needs_a_well_before_any_dds(h, domain, tmp_path):
+    cp = subprocess.run([sys.executable, "-m", "drillstring_sim.nodes.rig", "fig2_open_loop",
+                         "--observer", "-q"], env=h.node_env(domain), cwd=tmp_path,
+                        capture_output=True, text=True, timeout=60, check=False)
+    assert cp.returncode == 2 and "needs a well preset's string" in cp.stderr, cp.stderr
