@@ -36,7 +36,7 @@ from drillstring_sim.wells.observer import BitSpeedObserver
 PROG = "drillstring-observer"
 NODE = "drillstring_observer"
 #: Longest wait for a bit_velocity_estimate subscriber before the first estimate (s).
-FIRST_MATCH_TIMEOUT_S = 5.0
+FIRST_MATCH_TIMEOUT_S = 30.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,6 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"joint whose effort is the surface torque (default {TORQUE_JOINT})")
     p.add_argument("--wob", type=float, metavar="N",
                    help="weight on bit until a wob message arrives (default: the preset's)")
+    p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
+                   help="before the first estimate, wait (up to 30 s) until N nodes subscribe "
+                   "bit_velocity_estimate (drillstring-rig: 1, the controller that waits for "
+                   "it; default 0)")
     p.add_argument("--namespace", help=f"rig namespace (default {topics.DEFAULT_NAMESPACE}; "
                    "or --ros-args -r __ns:=/NS)")
     p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
@@ -64,7 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
 class ObserverNode:
     """Wires an :class:`ObserverCore` to a transport node."""
 
-    def __init__(self, core: ObserverCore, node: Any, log: logging.Logger) -> None:
+    def __init__(self, core: ObserverCore, node: Any, log: logging.Logger,
+                 wait_subscribers: int = 0) -> None:
         from drillstring_common.ros import msgs
 
         self.msgs, self.core, self.log = msgs, core, log
@@ -79,7 +84,7 @@ class ObserverNode:
                                                topics.JOINT_STATES.qos, self.pending_js.append)
         spec = topics.BIT_VELOCITY_ESTIMATE
         self.pub = node.create_publisher(spec.name, spec.type_name, spec.qos)
-        self.first = True
+        self.wait_subscribers = wait_subscribers
 
     def _process(self) -> None:
         # set-points before the samples that arrived with them (no order between topics)
@@ -92,10 +97,12 @@ class ObserverNode:
             est = self.core.on_joint_state(self.msgs.to_seconds(js.header.stamp), js.name,
                                            js.velocity, js.effort)
             if est is not None:
-                if self.first:  # a controller waiting for its estimate must get the first
-                    self.first = False
-                    if not self.pub.wait_for_subscribers(1, FIRST_MATCH_TIMEOUT_S):
-                        self.log.info("no bit_velocity_estimate subscriber yet")
+                if self.wait_subscribers:  # a controller waiting for it must get the first
+                    n, self.wait_subscribers = self.wait_subscribers, 0
+                    if not self.pub.wait_for_subscribers(n, FIRST_MATCH_TIMEOUT_S):
+                        self.log.warning("fewer than %d bit_velocity_estimate subscriber(s) "
+                                         "after %g s: publishing anyway", n,
+                                         FIRST_MATCH_TIMEOUT_S)
                 self.pub.publish(self.msgs.Float64(data=est.bit_speed))
         for level, text in self.core.drain_logs():
             self.log.log(level, text)
@@ -126,7 +133,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
     with ros_node(args, ra, stopper, NODE, namespace) as node:
         startup(lambda: node.declare_parameters([]))
         log = node.get_logger()
-        on = ObserverNode(core, node, log)
+        on = ObserverNode(core, node, log, args.wait_subscribers)
         log.info("%s: %s, %d cells, speed from %r, torque from %r; backend %s",
                  node.fully_qualified_name, args.well.name, core.observer.mesh.cells,
                  core.speed_joint, core.torque_joint, node.transport.backend)

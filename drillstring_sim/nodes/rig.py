@@ -228,7 +228,9 @@ def _observer_cmd(args: argparse.Namespace, sc: Scenario, params: Path) -> list[
     cfg = sc.plant
     grid = (["--cell-time", repr(cfg.cell_time)] if cfg.cell_time > 0
             else ["--cells", str(cfg.cells)])
-    return [sys.executable, "-m", "drillstring_sim.nodes.observer", str(params), *grid,
+    # the controller that takes the estimate must have the first one
+    wait = ["--wait-subscribers", "1"] if wants_observer(sc) else []
+    return [sys.executable, "-m", "drillstring_sim.nodes.observer", str(params), *grid, *wait,
             "--namespace", args.namespace, "--backend", args.backend]
 
 
