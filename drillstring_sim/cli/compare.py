@@ -23,8 +23,11 @@ from drillstring_sim.maps.cli import STICK_SLIP_SSI, compute_map
 from drillstring_sim.maps.grid import parse_grid
 
 PROG = "drillstring-compare"
-#: Every registered closed-loop law (one with a reference speed to compare against).
-LAWS = tuple(name for name, law in registry.LAWS.items() if "vd" in law.shared)
+#: Every registered closed-loop law (one with a reference speed to compare against), but the
+#: start-up drive of a well (speed_loop: MAIN.m's stiff loop, tuned for Well B, not a law
+#: against stick-slip).
+LAWS = tuple(name for name, law in registry.LAWS.items()
+             if "vd" in law.shared and name != "speed_loop")
 FIELDS = ("controller", "map_share_no_stick_slip", "fig3_ss_error_rad_s", "fig3_peak_torque_Nm",
           "fig3_settling_s", "fig5_ss_error_10kN_rad_s", "fig5_peak_torque_Nm")
 
