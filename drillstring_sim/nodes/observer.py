@@ -35,6 +35,8 @@ from drillstring_sim.wells.observer import BitSpeedObserver
 
 PROG = "drillstring-observer"
 NODE = "drillstring_observer"
+#: Longest wait for a bit_velocity_estimate subscriber before the first estimate (s).
+FIRST_MATCH_TIMEOUT_S = 30.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,12 +47,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cell-time", type=float, metavar="S",
                    help="grid of the observer's string: one element per S s of wave travel "
                    "(default: the preset's physics step)")
+    p.add_argument("--cells", type=int, metavar="N",
+                   help="or: N elements (as the plant's cells parameter)")
     p.add_argument("--speed-joint", default=SPEED_JOINT, metavar="NAME",
                    help=f"joint whose velocity is the surface speed (default {SPEED_JOINT})")
     p.add_argument("--torque-joint", default=TORQUE_JOINT, metavar="NAME",
                    help=f"joint whose effort is the surface torque (default {TORQUE_JOINT})")
     p.add_argument("--wob", type=float, metavar="N",
                    help="weight on bit until a wob message arrives (default: the preset's)")
+    p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
+                   help="before the first estimate, wait (up to 30 s) until N nodes subscribe "
+                   "bit_velocity_estimate (drillstring-rig: 1, the controller that waits for "
+                   "it; default 0)")
     p.add_argument("--namespace", help=f"rig namespace (default {topics.DEFAULT_NAMESPACE}; "
                    "or --ros-args -r __ns:=/NS)")
     p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
@@ -60,7 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
 class ObserverNode:
     """Wires an :class:`ObserverCore` to a transport node."""
 
-    def __init__(self, core: ObserverCore, node: Any, log: logging.Logger) -> None:
+    def __init__(self, core: ObserverCore, node: Any, log: logging.Logger,
+                 wait_subscribers: int = 0) -> None:
         from drillstring_common.ros import msgs
 
         self.msgs, self.core, self.log = msgs, core, log
@@ -75,6 +84,7 @@ class ObserverNode:
                                                topics.JOINT_STATES.qos, self.pending_js.append)
         spec = topics.BIT_VELOCITY_ESTIMATE
         self.pub = node.create_publisher(spec.name, spec.type_name, spec.qos)
+        self.wait_subscribers = wait_subscribers
 
     def _process(self) -> None:
         # set-points before the samples that arrived with them (no order between topics)
@@ -87,6 +97,12 @@ class ObserverNode:
             est = self.core.on_joint_state(self.msgs.to_seconds(js.header.stamp), js.name,
                                            js.velocity, js.effort)
             if est is not None:
+                if self.wait_subscribers:  # a controller waiting for it must get the first
+                    n, self.wait_subscribers = self.wait_subscribers, 0
+                    if not self.pub.wait_for_subscribers(n, FIRST_MATCH_TIMEOUT_S):
+                        self.log.warning("fewer than %d bit_velocity_estimate subscriber(s) "
+                                         "after %g s: publishing anyway", n,
+                                         FIRST_MATCH_TIMEOUT_S)
                 self.pub.publish(self.msgs.Float64(data=est.bit_speed))
         for level, text in self.core.drain_logs():
             self.log.log(level, text)
@@ -100,9 +116,11 @@ class ObserverNode:
                 self._process()
 
 
-def _core(args: argparse.Namespace) -> ObserverCore:
-    cfg = load_well(args.well)
-    obs = BitSpeedObserver(cfg.string, cell_time=args.cell_time, physics_step=cfg.physics_step,
+def _core(args: argparse.Namespace, namespace: str) -> ObserverCore:
+    # the plant's parameters in WELL: a preset's (/**/drillstring_plant) or a rig's params file
+    cfg = load_well(args.well, fqn=f"{namespace.rstrip('/')}/{topics.PLANT_NODE}")
+    obs = BitSpeedObserver(cfg.string, cells=args.cells, cell_time=args.cell_time,
+                           physics_step=cfg.physics_step,
                            wob=cfg.wob if args.wob is None else args.wob)
     return ObserverCore(obs, speed_joint=args.speed_joint, torque_joint=args.torque_joint)
 
@@ -110,12 +128,12 @@ def _core(args: argparse.Namespace) -> ObserverCore:
 def _body(argv: Sequence[str], stopper: Stopper) -> int:
     ra = node_ros_args(argv, NODE)
     args = build_parser().parse_args(ra.rest)
-    core = startup(lambda: _core(args))  # a bad preset is bad input, before any DDS
     namespace = args.namespace or topics.DEFAULT_NAMESPACE
+    core = startup(lambda: _core(args, namespace))  # a bad preset: bad input, before any DDS
     with ros_node(args, ra, stopper, NODE, namespace) as node:
         startup(lambda: node.declare_parameters([]))
         log = node.get_logger()
-        on = ObserverNode(core, node, log)
+        on = ObserverNode(core, node, log, args.wait_subscribers)
         log.info("%s: %s, %d cells, speed from %r, torque from %r; backend %s",
                  node.fully_qualified_name, args.well.name, core.observer.mesh.cells,
                  core.speed_joint, core.torque_joint, node.transport.backend)
