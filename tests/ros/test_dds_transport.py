@@ -510,6 +510,32 @@ def test_local_round_trip_counts_callbacks(ros, local):
     assert got[-1].data == 9.0, "a closed subscription must not call back"
 
 
+def test_sim_time_clock_is_current_but_never_wakes_the_node(ros, local):
+    """use_sim_time: /clock (one a lockstep step) does not wake a spin; the node's time is the
+    latest /clock all the same, and the other callbacks see the /clock sent before them."""
+    node = local.create_node("ctl", "drillstring")
+    node.declare_parameters([])
+    node.parameters.set([("use_sim_time", True)])
+    seen = []
+    node.create_subscription("x", "std_msgs/msg/Float64", ros.qos.DEFAULT,
+                             lambda m: seen.append((m.data, node.now_ns())))
+    clock = node.create_publisher("/clock", "rosgraph_msgs/msg/Clock", ros.qos.CLOCK)
+    x = node.create_publisher("x", "std_msgs/msg/Float64", ros.qos.DEFAULT)
+    assert clock.wait_for_subscribers(1, 5.0) and x.wait_for_subscribers(1, 5.0)
+    local.spin_until(time.monotonic() + 0.2)  # what set-up left (parameter events ...)
+    clock.publish(ros.msgs.Clock(clock=ros.msgs.stamp_from_ns(7_000_000_000)))
+    t0 = time.monotonic()
+    assert local.spin_once(0.3) == 0  # nothing but /clock: the whole timeout passes
+    assert time.monotonic() - t0 >= 0.29
+    assert node.now_ns() == 7_000_000_000
+    clock.publish(ros.msgs.Clock(clock=ros.msgs.stamp_from_ns(8_000_000_000)))
+    x.publish(ros.msgs.Float64(data=1.0))
+    local.spin_until(time.monotonic() + 0.3)
+    assert seen == [(1.0, 8_000_000_000)]
+    node.parameters.set([("use_sim_time", False)])
+    assert abs(node.now_ns() - time.time_ns()) < 5e9
+
+
 ACKER_CHILD = f"""
 import json, time
 from drillstring_common.ros import qos

@@ -203,11 +203,16 @@ class DdsNode(Node):
             self._clock_sub = self.create_subscription(
                 CLOCK_TOPIC, CLOCK_TYPE, qos.CLOCK,
                 lambda c: self._clock.on_clock(msgs.to_nanoseconds(c.clock)))
+            # /clock does not wake the node (a lockstep plant sends one a step): it is taken
+            # with every dispatch, before the messages that came after it, and when asked
+            self._transport._quiet(self._clock_sub)
         elif not on and self._clock_sub is not None:
             self._clock_sub.close()
             self._clock_sub = None
 
     def now_ns(self) -> int:
+        if self._clock_sub is not None and not self._clock_sub._closed:
+            self._clock_sub._drain()
         return self._clock.now_ns()
 
     def get_logger(self) -> logging.Logger:
@@ -325,6 +330,7 @@ class DdsTransport(Transport):
         self.participant_gid = self._graph.gid
         self._nodes: list[DdsNode] = []
         self._readers: tuple[Any, ...] = ()  # subscriptions, services, clients, in order
+        self._quiet_readers: set[Any] = set()  # attached, but not to the wait set
         self._topics: dict[str, tuple[Topic, str]] = {}
         self._service_counter = 0
         self._pub_reader: BuiltinDataReader | None = None  # DCPSPublication, made when needed
@@ -367,6 +373,13 @@ class DdsTransport(Transport):
             self._waitset.attach(condition)
         self._readers = (*self._readers, reader)
 
+    def _quiet(self, reader: Any) -> None:
+        """``reader`` no longer wakes a wait: it is drained with every dispatch (before the
+        readers made after it) and by whoever needs it current."""
+        for condition in reader.conditions:
+            self._waitset.detach(condition)
+        self._quiet_readers.add(reader)
+
     def _add_condition(self, condition: Any) -> None:
         """A reader added to an existing subscription (an adaptive one)."""
         self._waitset.attach(condition)
@@ -385,8 +398,11 @@ class DdsTransport(Transport):
         return [q for t, q in self._publications.values() if t == dds_name]
 
     def _detach(self, reader: Any) -> None:
-        for condition in reader.conditions:
-            self._waitset.detach(condition)
+        if reader in self._quiet_readers:
+            self._quiet_readers.discard(reader)
+        else:
+            for condition in reader.conditions:
+                self._waitset.detach(condition)
         self._readers = tuple(r for r in self._readers if r is not reader)
 
     def _forget(self, node: DdsNode) -> None:
@@ -408,9 +424,12 @@ class DdsTransport(Transport):
 
     def _dispatch(self) -> int:
         count = 0
+        quiet = self._quiet_readers
         for reader in self._readers:  # a snapshot: callbacks may add or close endpoints
             if not reader._closed:
-                count += reader._drain()
+                ran = reader._drain()
+                if reader not in quiet:  # a quiet reader's callbacks end no wait
+                    count += ran
         return count
 
     def _wait(self, deadline: float) -> int | None:
