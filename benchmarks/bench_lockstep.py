@@ -5,7 +5,8 @@ In one run, on the same machine:
 1. the floors: the raw Cyclone DDS ping-pong (``dds_pingpong.py``) and, where Jazzy is
    installed (``/opt/jazzy``), the rclpy ping-pong (``rclpy_pingpong.py``), round trip p50;
 2. ``drillstring-rig SCENARIO --duration S`` in lockstep on the DDS backend and, with Jazzy,
-   on the rclpy backend: wall time of its stepping loop (the launcher's own figure), per step
+   on the rclpy backend: wall time of its stepping (the launcher's own figure: from the first
+   sample it receives to the last, so process start-up is not in it), per step
    in microseconds, and the ratio to the floor's p50 per step (target: <= 2);
 3. each run's samples and commands against ``drillstring-sim`` sampled mode (bit for bit).
 
@@ -42,7 +43,7 @@ import numpy as np
 import rclpy_pingpong
 from node_procs import node_env
 
-_RATE = re.compile(r"(\d+) of (\d+) samples in ([\d.]+) s \((\d+) steps/s\)")
+_RATE = re.compile(r"(\d+) of (\d+) samples; stepping ([\d.]+) s \((\d+) steps/s")
 
 
 def run_rig(scenario: str, duration: float, backend: str, domain: int) -> dict:
@@ -59,7 +60,7 @@ def run_rig(scenario: str, duration: float, backend: str, domain: int) -> dict:
         if m is None:
             raise RuntimeError(f"rig on {backend}: no rate line in {p.stderr[-1000:]}")
         live = dict(np.load(out))
-    n, loop_s = int(m.group(1)), float(m.group(3))
+    n, loop_s = int(m.group(1)) - 1, float(m.group(3))  # steps: first sample to last
     return {"backend": backend, "steps": n, "loop_s": loop_s, "steps_per_s": n / loop_s,
             "us_per_step": 1e6 * loop_s / n, "live": live}
 

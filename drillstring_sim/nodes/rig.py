@@ -73,6 +73,10 @@ NODE = "drillstring_rig"
 DEFAULT_SCENARIO = "fig3_pd"
 #: Longest wait for the readers of a scenario event (s).
 EVENT_ACK_TIMEOUT_S = 5.0
+#: Lockstep, between events: the launcher takes what its KEEP_ALL readers queued this often
+#: (s) instead of waking on every message (two a step), leaving the CPU to plant and
+#: controller. The plant waits at most this long for an event's ack.
+BATCH_POLL_S = 0.005
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -159,6 +163,7 @@ class Launcher:
         self.schedule = EventSchedule(sc, s_to_ns(sc.plant.publish_period))
         self.end_ns = s_to_ns(sc.duration)
         self.horizon_ns = -1  # the latest sample our last ack covers
+        self.wall_first = self.wall_last = 0.0  # monotonic s: first and last sample received
         self.live = LiveResult(self.schedule.initial_wob)
         pub = node.create_publisher
         self.pub_wob = pub(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos)
@@ -184,10 +189,18 @@ class Launcher:
     def _on_joint_states(self, js: Any) -> None:
         t_ns = self.msgs.to_nanoseconds(js.header.stamp)
         k = len(self.live)
+        self.wall_last = time.monotonic()
+        if not k:
+            self.wall_first = self.wall_last
         self.live.on_sample(t_ns, js.name, js.position, js.velocity, js.effort)
         events = self.schedule.due(t_ns)
         if events or not self.lockstep or t_ns > self.horizon_ns:
             self.pending.append((t_ns, k, events))
+
+    @property
+    def waits_for_nothing(self) -> bool:
+        """Lockstep with no sample to answer: the plant runs on our last ack for now."""
+        return self.lockstep and not self.pending
 
     def service(self) -> None:
         """Play the events of the samples received, and ack them (lockstep), in order."""
@@ -249,7 +262,10 @@ def _node_cmds(args: argparse.Namespace, sc: Scenario, params: Path, recorder: b
                observer: bool = False) -> tuple[list[str], list[str]]:
     common = ["--backend", args.backend]
     ros = ["--ros-args", "--params-file", str(params), "-r", f"__ns:={args.namespace}"]
-    sim_time = ["-p", "use_sim_time:=true"] if args.time_mode != "wall" else []
+    # sim mode: the controller's clock follows the paced /clock. Lockstep: wall time, as the
+    # plant's own (the law reads only the measurement stamps, and a /clock reader would take
+    # one more datagram a step on the plant's critical path)
+    sim_time = ["-p", "use_sim_time:=true"] if args.time_mode == "sim" else []
     # lockstep on the estimate: each measurement waits for its estimate as long as the plant
     # waits for the command (a stale estimate would make the run depend on the machine)
     wait = (["--estimate-wait", repr(args.startup_timeout)]
@@ -309,10 +325,13 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
                      sc.duration, args.time_mode,
                      f" x{args.rate:g}" if args.time_mode == "sim" else "",
                      sc.plant.physics_step, sc.plant.publish_period)
-        t_loop = time.monotonic()
         live = launcher.live
         while not stopper.stopped and procs.running("plant"):
-            transport.spin_once(0.2)
+            if launcher.waits_for_nothing:
+                time.sleep(BATCH_POLL_S)
+                transport.spin_once(0.0)
+            else:
+                transport.spin_once(0.2)
             launcher.service()
             if live.t_ns:  # where the run is: the last sample the plant sent us
                 bar.update_to(ns_to_s(live.t_ns[-1]))
@@ -320,7 +339,6 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
                 break
         while transport.spin_once(0.1):  # what is still queued, the last command included
             launcher.service()
-        t_run = time.monotonic() - t_loop
         bar.close()
         ok = procs.stop_all()
     finally:
@@ -329,8 +347,12 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
         tmp.cleanup()
     n = len(launcher.live)
     expected = s_to_ns(sc.duration) // s_to_ns(sc.plant.publish_period) + 1
-    log.info("%d of %d samples in %.1f s (%.0f steps/s), %.1f s in all", n, expected, t_run,
-             n / t_run if t_run > 0 else 0.0, time.monotonic() - t_start)
+    # the stepping rate: from the first sample received to the last (process start-up and
+    # discovery are in the "in all" figure)
+    steps, t_run = n - 1, launcher.wall_last - launcher.wall_first
+    log.info("%d of %d samples; stepping %.2f s (%.0f steps/s, first sample to last), %.1f s "
+             "in all", n, expected, t_run, steps / t_run if n > 1 and t_run > 0 else 0.0,
+             time.monotonic() - t_start)
     if stopper.stopped:
         log.info("interrupted%s at t = %.2f s: %s%s", f" by {stopper.signal}" if stopper.signal
                  else "", ns_to_s(launcher.live.t_ns[-1]) if n else 0.0,

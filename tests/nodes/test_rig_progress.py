@@ -30,7 +30,7 @@ def test_on_a_terminal_the_rig_shows_sim_time_and_leaves_its_usual_output(h, tmp
     assert not any("%|" in line for line in shown), "\n".join(shown)  # erased, never run into
     assert any(re.match(r"\[INFO\] .*drillstring_plant\]: stopped at t = 20\.000 s", line)
                for line in shown), "\n".join(shown)
-    assert any(re.search(r"2001 of 2001 samples in", line) for line in shown)
+    assert any(re.search(r"2001 of 2001 samples; stepping", line) for line in shown)
     # the summary, as off a terminal
     table = shown[shown.index("fig3_pd: 20 s, lockstep mode (metrics from run.mcap)"):]
     assert table[1].startswith("quantity") and table[-1] == "bag: run.mcap"
