@@ -4,9 +4,13 @@ Map-specific orchestration only; the physics and the figures live where single r
 them:
 
 * the lanes come from the grid: lane ``i`` is the scenario at ``(wob[i], vd[i])`` from rest;
-* they are stepped by :class:`~drillstring_sim.physics.batched.BatchedStepper`, the single
-  run's model functions over a lanes axis (a lane whose step holds a stick/slip event is
-  taken by the single-run stepper);
+* they are stepped by the lanes form of the scenario's string model
+  (:mod:`drillstring_sim.maps._lanes`): for the 4-disk chain
+  :class:`~drillstring_sim.physics.batched.BatchedStepper`, the single run's model
+  functions over a lanes axis (a lane whose step holds a stick/slip event is taken by the
+  single-run stepper); for a distributed string (a well)
+  :class:`~drillstring_sim.physics.distributed_lanes.DistributedLanes`, the single run's
+  leapfrog sub-step over a lanes axis;
 * the controller is built fresh for all lanes from the scenario's controller spec
   (:meth:`~drillstring_control.registry.ControllerSpec.build_lanes`, one desired speed per
   lane) and evaluated once per control period for all of them, as ``simulate`` evaluates
@@ -14,24 +18,27 @@ them:
 * the figures are reduced by :mod:`drillstring_sim.metrics` (:func:`~metrics.severity_series`,
   :func:`~metrics.trailing_mean`) from the last seconds of each lane.
 
-So a lane equals ``simulate(point_scenario(...))`` of its point: bit for bit with the
-Coulomb law, and to the last bit of numpy's vectorised ``exp`` against ``math.exp`` with
-the Stribeck law (``drillstring_sim.physics.friction``); the tests compare to 1e-9.
+So a lane equals ``simulate(point_scenario(...))`` of its point (a well's map:
+``simulate(map_point(...))``): bit for bit with the Coulomb law, and to the last bit of
+numpy's vectorised ``exp`` against ``math.exp`` with the rock-bit Stribeck law
+(``drillstring_sim.physics.friction``), which a chaotic stick-slip run may amplify; the
+tests compare bit for bit with numpy's ``exp`` in both, and to a stated tolerance without.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
+import yaml
 
 from drillstring_common.errors import ConfigError, IntegrationError
-from drillstring_common.measurement import Measurement
 from drillstring_common.timebase import ns_to_s, ns_to_s_array, s_to_ns
 from drillstring_sim import metrics
-from drillstring_sim.physics.batched import BATCHED_METHODS, BatchedStepper
-from drillstring_sim.scenario import PRESETS, Scenario, scenario_from_mapping
+from drillstring_sim.maps._lanes import lanes_for
+from drillstring_sim.scenario import PRESETS, Scenario, load_scenario, scenario_from_mapping
 
 #: Trailing windows of the map's figures, s (metrics' defaults; a shorter run uses all of it).
 SEVERITY_WINDOW_S = 20.0
@@ -74,6 +81,60 @@ def point_scenario(controller: str, wob: float | None, vd: float | None,
     return scenario_from_mapping(doc, where=f"<map {controller}>")
 
 
+def scenario_map(path: str, duration: float | None = None) -> Scenario:
+    """The map's scenario of a scenario file: its plant (either string model) and its
+    controller, from rest, the law on from t = 0, sampled at the scenario's control period.
+
+    ``path``: a scenario (``drillstring_sim.scenario``, e.g. a well preset's
+    ``config/wells/scenarios/well_b_softspeed_from_rest.yaml``) or a well scenario with a
+    ``drive:`` (``drillstring_sim.wells.scenarios``, e.g. ``well_b_pd.yaml``): the map runs
+    its controller only (the drive, MAIN.m's speed loop, hands over to the law at its
+    ``t_on`` in a single run; a map point starts the law from rest). The grid gives each
+    point its WOB (constant from t = 0, replacing the scenario's WOB schedule) and desired
+    speed ``vd``. ``duration``: s, the scenario's by default.
+
+    Raises
+    ------
+    ConfigError
+        The file is not a scenario, or it has no controller (a drive-only well scenario).
+    """
+    try:
+        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError):
+        doc = None  # load_scenario names the problem (or finds a preset of that name)
+    if isinstance(doc, Mapping) and "drive" in doc:
+        from drillstring_sim.wells.scenarios import load_well_scenario
+
+        ws = load_well_scenario(path)
+        if ws.controller is None:
+            raise ConfigError(
+                f"{path}: a drive-only well scenario (drive: {ws.drive['law']}, no "
+                "controller:): a map runs a controller from rest; give a scenario with a "
+                "controller: block, e.g. config/wells/scenarios/well_b_pd.yaml")
+        name, plant, ctrl, period = ws.name, ws.plant, ws.controller, ws.control_period
+        base = ws.duration
+    else:
+        sc = load_scenario(path)
+        name, plant, ctrl, period = sc.name, sc.plant, sc.controller, sc.control_period
+        base = sc.duration
+    return Scenario(
+        name=f"map_{name}",
+        description=f"stick-slip map point of {name}: from rest, law on at t = 0",
+        plant=replace(plant, wob=0.0),
+        controller=ctrl.with_values({"t_on": 0.0}, where=f"{path}: controller"),
+        duration=base if duration is None else duration,
+        control_mode="sampled",
+        control_period=period,
+    )
+
+
+def map_point(sc: Scenario, wob: float, vd: float) -> Scenario:
+    """A map scenario at one grid point, for a single run with ``simulate``: the plant's
+    WOB and the law's desired speed set (the lanes' values)."""
+    return replace(sc, plant=replace(sc.plant, wob=float(wob)),
+                   controller=sc.controller.with_values({"vd": float(vd)}))
+
+
 @dataclass(frozen=True)
 class BatchResult:
     """Per-lane figures of a batch.
@@ -87,7 +148,9 @@ class BatchResult:
         (:func:`~drillstring_sim.metrics.steady_state_error`)
     peak_torque : (L,) N·m  largest |table torque| over the run
         (:func:`~drillstring_sim.metrics.peak_torque`)
-    n_events : (L,) int     stick/slip events, located by the single-run stepper
+    n_events : (L,) int     stick/slip events: on the chain located by the single-run
+        stepper (``meta["n_events"]``); on a distributed string the bit's sticks and
+        break-aways (``meta["n_bit_sticks"] + meta["n_bit_slips"]``)
     final_table_speed, final_bit_speed : (L,) rad/s
         mean speeds over the last ``FINAL_WINDOW_S`` (:func:`~drillstring_sim.metrics.final_speeds`)
     """
@@ -108,8 +171,9 @@ def run_batch(sc: Scenario, wob, vd, progress: Callable[[float], None] | None = 
     the map's figures; ``progress(t)``, if given, with the sim time all lanes have reached
     (s) at every publish period.
 
-    ``sc``: sampled control, a fixed-step Runge-Kutta integrator
-    (:data:`~drillstring_sim.physics.batched.BATCHED_METHODS`), no WOB schedule, the publish
+    ``sc``: sampled control, either string model (the 4-disk chain with a fixed-step
+    Runge-Kutta integrator, :data:`~drillstring_sim.physics.batched.BATCHED_METHODS`), no
+    WOB schedule, the publish
     period equal to the control period and dividing the duration. Its plant and its
     controller's law and parameters are used; the controller itself is rebuilt for the lanes
     (fresh state), so a controller that has run before changes nothing.
@@ -118,13 +182,10 @@ def run_batch(sc: Scenario, wob, vd, progress: Callable[[float], None] | None = 
     vd = np.asarray(vd, dtype=float).ravel()
     if wob.shape != vd.shape or wob.size == 0:
         raise ConfigError(f"wob has {wob.size} lanes, vd {vd.size}: must be equal and >= 1")
-    if sc.control_mode != "sampled" or sc.plant.integrator not in BATCHED_METHODS \
-            or sc.wob_schedule:
+    if sc.control_mode != "sampled" or sc.wob_schedule:
         raise ConfigError(
-            f"scenario {sc.name!r}: the batched engine runs sampled control with "
-            f"{', '.join(BATCHED_METHODS)} and a constant WOB (control_mode = "
-            f"{sc.control_mode!r}, integrator = {sc.plant.integrator!r}, "
-            f"{len(sc.wob_schedule)} WOB steps)"
+            f"scenario {sc.name!r}: the batched engine runs sampled control and a constant "
+            f"WOB (control_mode = {sc.control_mode!r}, {len(sc.wob_schedule)} WOB steps)"
         )
     pub_ns, ctrl_ns = s_to_ns(sc.plant.publish_period), s_to_ns(sc.control_period)
     end_ns = s_to_ns(sc.duration)
@@ -135,13 +196,8 @@ def run_batch(sc: Scenario, wob, vd, progress: Callable[[float], None] | None = 
             f"({sc.duration!r} s)"
         )
     lanes = wob.size
-    model = sc.plant.model()
-    nd = model.n
-    stepper = BatchedStepper(model, np.zeros((lanes, 2 * nd)), wob=wob,
-                             max_step=sc.plant.physics_step, method=sc.plant.integrator)
+    plant = lanes_for(sc, wob)
     ctrl = sc.controller.build_lanes(vd)
-    # The surface torque sub reads the first section's torque, as in simulate's sampled runs.
-    coupling = (model.chain.stiffness[0], model.chain.damping[0])
     n_samples = end_ns // pub_ns + 1
     t = ns_to_s_array(np.arange(n_samples, dtype=np.int64) * pub_ns)
     sev_w = min(SEVERITY_WINDOW_S, sc.duration)
@@ -157,8 +213,7 @@ def run_batch(sc: Scenario, wob, vd, progress: Callable[[float], None] | None = 
         tk = ns_to_s(k * pub_ns)
         if progress is not None:
             progress(tk)
-        x = stepper.x
-        u = ctrl.update(tk, sc.control_period, Measurement.from_state(x, coupling))
+        u = ctrl.update(tk, sc.control_period, plant.measurement())
         u = np.asarray(u, dtype=float)
         if u.shape != (lanes,):  # a law without feedback (constant) gives one torque for all
             u = np.broadcast_to(u, (lanes,))
@@ -167,16 +222,14 @@ def run_batch(sc: Scenario, wob, vd, progress: Callable[[float], None] | None = 
             raise IntegrationError(f"non-finite table torque at t = {tk:.9g} s in lanes {bad}")
         np.maximum(peak, np.abs(u), out=peak)
         if k >= first:
-            bit[:, k - first] = x[:, -1]
-            table[:, k - first] = x[:, nd]
+            table[:, k - first], bit[:, k - first] = plant.speeds()
         if k + 1 < n_samples:
-            stepper.advance(ns_to_s((k + 1) * pub_ns), u)
+            plant.advance(ns_to_s((k + 1) * pub_ns), u)
     tail = t[first:]
     severity = metrics.severity_series(tail, bit, sev_w)[1][:, -1]
     w_bit = metrics.trailing_mean(tail, bit, fin_w)
     w_table = metrics.trailing_mean(tail, table, fin_w)
-    return BatchResult(wob, vd, severity, vd - w_bit, peak, stepper.n_events.copy(),
-                       w_table, w_bit)
+    return BatchResult(wob, vd, severity, vd - w_bit, peak, plant.n_events(), w_table, w_bit)
 
 
 def with_duration(sc: Scenario, duration: float) -> Scenario:

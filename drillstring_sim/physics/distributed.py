@@ -63,6 +63,149 @@ class SubstepOps(NamedTuple):
     slide_d: np.ndarray    # slide_hi − slide_lo
 
 
+def split_interval(span: float, max_step: float) -> tuple[int, float]:
+    """``(nb, h)``: an interval of ``span`` s (> 0) cut into ``nb`` steps of ``h`` s (at most
+    ``max_step``).
+
+    A whole number of nominal steps (the live plant's 1 ms calls) takes exactly the nominal
+    step, so the numbers do not depend on how a run is cut into calls; any other span is
+    split evenly.
+    """
+    nb = max(1, round(span / max_step))
+    if abs(span - nb * max_step) <= 1e-9 * max_step:
+        return nb, max_step
+    nb = max(1, math.ceil(span / max_step - 1e-9))
+    return nb, span / nb
+
+
+class SubstepKernel:
+    """One leapfrog sub-step (kick with implicit friction, then drift) of the string, in
+    place, for one run or for L lanes of the same mesh.
+
+    The arrays carry the nodes on their last axis: ``phi``, ``omega`` of shape ``(n,)`` for
+    one run (:class:`DistributedStepper`) or ``(L, n)`` for lanes
+    (:class:`~drillstring_sim.physics.distributed_lanes.DistributedLanes`); the drive torque,
+    WOB and static bit torque are then floats or ``(L,)`` arrays. Every operation is
+    elementwise along the lanes, so a lane goes through the floating-point operations of a
+    single run in the same order. The bit's slip coefficient is the friction law's formula
+    with ``xp`` (``math`` for one run, ``numpy`` for lanes: the law's array form).
+
+    Parameters
+    ----------
+    mesh : StringMesh
+    shape : tuple of int
+        ``(n,)`` or ``(L, n)``, ``n = mesh.n_nodes``: the shape of the work buffers.
+    """
+
+    def __init__(self, mesh: StringMesh, shape: tuple[int, ...]) -> None:
+        self.mesh = mesh
+        st = mesh.string
+        wall = st.wall
+        self.law = wall.law if wall.mu_static > 0.0 else "none"
+        self.bit = st.bit
+        self.bit_mu = get_friction_law(st.bit.law)
+        # work buffers: the hot loop allocates nothing
+        edges = (*shape[:-1], shape[-1] - 1)
+        self._tw = np.empty(edges)
+        self._net = np.empty(shape)
+        self._vs = np.empty(shape)
+        self._imp = np.empty(shape)
+        self._sp = np.empty(shape)
+        self.mask = np.empty(shape, dtype=bool)
+
+    def __call__(self, o: SubstepOps, phi: np.ndarray, omega: np.ndarray, u, wob, ts,
+                 on_bottom: bool, xp, v_top: float | None = None):
+        """Advance ``phi``, ``omega`` by one sub-step ``o.dt`` in place.
+
+        ``on_bottom``: whether any WOB is > 0 (a lane at 0 WOB then gets a zero rock
+        torque from the formula itself: ``μ · 0 · Rb``). ``v_top`` prescribes the top
+        drive's speed (one run only). Returns ``(v_bit_pred, slide_bit)``: the bit's speed
+        before friction and damping, and its sliding impulse (rad/s); :attr:`mask` marks
+        the nodes that slide.
+        """
+        tw, net, vs, imp, sp, mask = self._tw, self._net, self._vs, self._imp, self._sp, self.mask
+        # elastic torques, explicit: net torque on every node
+        np.subtract(phi[..., :-1], phi[..., 1:], out=tw)
+        tw *= self.mesh.stiffness
+        np.negative(tw, out=net[..., :-1])
+        net[..., -1] = 0.0
+        net[..., 1:] += tw
+        net[..., 0] += u
+        np.multiply(net, o.b, out=vs)
+        vs += omega  # predicted speed, before friction and damping
+        # sliding impulse per node (speed units), from the speed before the kick
+        np.abs(omega, out=sp)
+        law = self.law
+        if law == "threshold":  # static level below the threshold speed, dynamic above
+            np.less(sp, self.mesh.string.wall.threshold_speed, out=mask)
+            np.multiply(o.slide_d, mask, out=imp)
+            imp += o.slide_lo
+        elif law == "karnopp_stribeck":
+            sp *= -self.mesh.string.wall.stribeck_decay
+            np.exp(sp, out=sp)
+            np.multiply(o.slide_d, sp, out=imp)
+            imp += o.slide_lo
+        elif law == "karnopp_coulomb":
+            np.copyto(imp, o.slide_lo)
+        else:
+            imp.fill(0.0)
+        cap_bit = o.cap[-1]
+        slide_bit = 0.0
+        if on_bottom:
+            bit = self.bit
+            bn = o.b[-1]
+            slide_bit = bn * self.bit_mu(abs(omega[..., -1]), bit.friction, xp) * wob * bit.radius
+            imp[..., -1] += slide_bit
+            cap_bit = cap_bit + bn * ts
+        # Moreau: stick where the static level stops the node within the sub-step (`mask`
+        # now marks the nodes that slide)
+        np.abs(vs, out=sp)
+        np.greater(sp, o.cap, out=mask)
+        mask[..., -1] = sp[..., -1] > cap_bit
+        v_bit_pred = vs[..., -1].copy()
+        np.sign(vs, out=sp)
+        sp *= imp
+        vs -= sp
+        vs *= o.a
+        vs *= mask
+        if v_top is not None:
+            vs[0] = v_top
+            mask[0] = True
+        np.copyto(omega, vs)
+        np.multiply(vs, o.dt, out=vs)
+        phi += vs
+        return v_bit_pred, slide_bit
+
+
+def substep_ops(mesh: StringMesh, damping: np.ndarray, ratio: float, dt: float) -> SubstepOps:
+    """The per-node factors of a sub-step of ``dt`` s (read-only arrays).
+
+    ``damping``: viscous coefficient per node, N·m·s/rad; ``ratio``: the wall's μd / μs.
+    """
+    b = dt / mesh.mass
+    cap = b * mesh.wall_static
+    lo = cap * ratio
+    o = SubstepOps(dt, b, 1.0 / (1.0 + dt * damping / mesh.mass), cap, cap, lo, cap - lo)
+    for arr in o[1:]:
+        arr.setflags(write=False)
+    return o
+
+
+def node_damping(mesh: StringMesh) -> np.ndarray:
+    """Viscous coefficient per node, N·m·s/rad: the distributed ``k ρJ`` and the top
+    drive's ``c_td``."""
+    st = mesh.string
+    c = st.damping_rate * mesh.string_mass
+    c[0] += st.top_drive.damping
+    return c
+
+
+def wall_ratio(mesh: StringMesh) -> float:
+    """The wall's μd / μs (0 for a wall without friction)."""
+    wall = mesh.string.wall
+    return wall.mu_dynamic / wall.mu_static if wall.mu_static > 0.0 else 0.0
+
+
 class DistributedStepper:
     """Integrate the distributed string with held inputs.
 
@@ -114,20 +257,9 @@ class DistributedStepper:
         self.status = "running"
         self.n_steps = self.n_substeps = self.n_bit_sticks = self.n_bit_slips = 0
         self._ops: dict[float, SubstepOps] = {}
-        st = mesh.string
-        wall = st.wall
-        self._law = wall.law if wall.mu_static > 0.0 else "none"
-        self._ratio = wall.mu_dynamic / wall.mu_static if wall.mu_static > 0.0 else 0.0
-        self._bit_mu = get_friction_law(st.bit.law)
-        self._c = st.damping_rate * mesh.string_mass
-        self._c[0] += st.top_drive.damping
-        # work buffers: the hot loop allocates nothing
-        self._tw = np.empty(n - 1)
-        self._net = np.empty(n)
-        self._vs = np.empty(n)
-        self._imp = np.empty(n)
-        self._sp = np.empty(n)
-        self._mask = np.empty(n, dtype=bool)
+        self._c = node_damping(mesh)
+        self._ratio = wall_ratio(mesh)
+        self._kernel = SubstepKernel(mesh, (n,))
 
     # ------------------------------------------------------------------ views
     @property
@@ -144,13 +276,7 @@ class DistributedStepper:
         """The per-node factors of a sub-step of ``dt`` s (cached)."""
         o = self._ops.get(dt)
         if o is None:
-            m = self.mesh
-            b = dt / m.mass
-            cap = b * m.wall_static
-            lo = cap * self._ratio
-            o = SubstepOps(dt, b, 1.0 / (1.0 + dt * self._c / m.mass), cap, cap, lo, cap - lo)
-            for arr in o[1:]:
-                arr.setflags(write=False)
+            o = substep_ops(self.mesh, self._c, self._ratio, dt)
             if len(self._ops) > 8:  # a caller varying its step: keep the cache bounded
                 self._ops.clear()
             self._ops[dt] = o
@@ -188,19 +314,11 @@ class DistributedStepper:
         wob = non_negative("wob", wob)
         if span == 0.0:
             return
-        nb = max(1, round(span / self.max_step))
-        if abs(span - nb * self.max_step) <= 1e-9 * self.max_step:
-            # a whole number of nominal steps (the live plant's 1 ms calls): take exactly the
-            # nominal step, so the numbers do not depend on how a run is cut into calls
-            h = self.max_step
-        else:
-            nb = max(1, math.ceil(span / self.max_step - 1e-9))
-            h = span / nb
+        nb, h = split_interval(span, self.max_step)
         n_sub = self.mesh.substeps(h)
         ops = self.ops(h / n_sub)
         t0 = self.t
-        bit = self.mesh.string.bit
-        ts = bit.static_torque(wob)
+        ts = self.mesh.string.bit.static_torque(wob)
         ramp = u1 != u0 or top_speed is not None
         u, v_top = u0, None
         for i in range(nb):
@@ -210,7 +328,7 @@ class DistributedStepper:
                     u = u0 + s * (u1 - u0)
                     if top_speed is not None:
                         v_top = top_speed[0] + s * (top_speed[1] - top_speed[0])
-                self._substep(ops, u, wob, ts, bit, v_top)
+                self._substep(ops, u, wob, ts, v_top)
             self.n_steps += 1
             self.t = t0 + (i + 1) * h if i + 1 < nb else t_end
         self.n_substeps += nb * n_sub
@@ -218,61 +336,12 @@ class DistributedStepper:
             self.status = "failed"
             raise IntegrationError(f"state became non-finite at t = {self.t:.9g} s")
 
-    def _substep(self, o: SubstepOps, u: float, wob: float, ts: float, bit,
+    def _substep(self, o: SubstepOps, u: float, wob: float, ts: float,
                  v_top: float | None) -> None:
-        phi, omega = self.phi, self.omega
-        tw, net, vs, imp, sp, mask = self._tw, self._net, self._vs, self._imp, self._sp, self._mask
-        # elastic torques, explicit: net torque on every node
-        np.subtract(phi[:-1], phi[1:], out=tw)
-        tw *= self.mesh.stiffness
-        np.negative(tw, out=net[:-1])
-        net[-1] = 0.0
-        net[1:] += tw
-        net[0] += u
-        np.multiply(net, o.b, out=vs)
-        vs += omega  # predicted speed, before friction and damping
-        # sliding impulse per node (speed units), from the speed before the kick
-        np.abs(omega, out=sp)
-        law = self._law
-        if law == "threshold":  # static level below the threshold speed, dynamic above
-            np.less(sp, self.mesh.string.wall.threshold_speed, out=mask)
-            np.multiply(o.slide_d, mask, out=imp)
-            imp += o.slide_lo
-        elif law == "karnopp_stribeck":
-            sp *= -self.mesh.string.wall.stribeck_decay
-            np.exp(sp, out=sp)
-            np.multiply(o.slide_d, sp, out=imp)
-            imp += o.slide_lo
-        elif law == "karnopp_coulomb":
-            np.copyto(imp, o.slide_lo)
-        else:
-            imp.fill(0.0)
-        cap_bit = o.cap[-1]
-        slide_bit = 0.0
-        if wob > 0.0:
-            bn = o.b[-1]
-            slide_bit = bn * self._bit_mu(abs(float(omega[-1])), bit.friction) * wob * bit.radius
-            imp[-1] += slide_bit
-            cap_bit += bn * ts
-        # Moreau: stick where the static level stops the node within the sub-step (`mask`
-        # now marks the nodes that slide)
-        np.abs(vs, out=sp)
-        np.greater(sp, o.cap, out=mask)
-        mask[-1] = sp[-1] > cap_bit
-        v_bit_pred = vs[-1]
-        np.sign(vs, out=sp)
-        sp *= imp
-        vs -= sp
-        vs *= o.a
-        vs *= mask
-        if v_top is not None:
-            vs[0] = v_top
-            mask[0] = True
-        np.copyto(omega, vs)
-        np.multiply(vs, o.dt, out=vs)
-        phi += vs
-        np.logical_not(mask, out=self.stuck)
-        self._bit_bookkeeping(bool(self.stuck[-1]), v_bit_pred, o, ts, slide_bit, wob)
+        v_bit_pred, slide_bit = self._kernel(o, self.phi, self.omega, u, wob, ts, wob > 0.0,
+                                             math, v_top)
+        np.logical_not(self._kernel.mask, out=self.stuck)
+        self._bit_bookkeeping(bool(self.stuck[-1]), float(v_bit_pred), o, ts, slide_bit, wob)
         self.drive_torque = u
 
     def _bit_bookkeeping(self, stuck: bool, v_pred: float, o: SubstepOps, ts: float,

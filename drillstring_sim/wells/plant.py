@@ -97,6 +97,13 @@ class Profile(NamedTuple):
     mid: np.ndarray
 
 
+def at_depths(v: np.ndarray, i: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Node values ``v`` (nodes on the last axis: one run ``(N+1,)`` or lanes
+    ``(L, N+1)``) at the depths of :meth:`StringMesh.interpolation`'s ``(i, w)``: linear
+    along the chain, ``(1 − w) v[i] + w v[i + 1]``; shape ``(J,)`` or ``(L, J)``."""
+    return (1.0 - w) * v[..., i] + w * v[..., i + 1]
+
+
 class DistributedPlantCore:
     """Distributed drill string with a held drive torque and weight on bit.
 
@@ -153,8 +160,7 @@ class DistributedPlantCore:
         self.stepper.advance(t_end, self.torque, self.wob)
 
     def _at_joints(self, v: np.ndarray) -> tuple[float, ...]:
-        i, w = self._ji, self._jw
-        return tuple(float(a) for a in (1.0 - w) * v[i] + w * v[i + 1])
+        return tuple(float(a) for a in at_depths(v, self._ji, self._jw))
 
     def sample(self) -> DistributedSample:
         s = self.stepper
