@@ -11,6 +11,14 @@ engine before the batched lanes (its own rhs, Stribeck law, rk4 and events) is d
     git show daf0ae8:drillstring_sim/maps/batch.py > /tmp/batch_old.py
     python benchmarks/bench_map.py [--controller pd] [--n 40] [--stride 40]
                                    [--baseline /tmp/batch_old.py --repeat 7]
+
+``--scenario FILE`` maps a (well) scenario instead, as ``drillstring-map --scenario``: the
+distributed string's lanes at each ``--batch-size`` (default: 8, 16, 32, 64) against a loop
+of single runs of the map's points (``simulate(map_point(...))``) on every ``--stride``-th
+point, with points/s of each and a check that the lanes equal their single runs bit for bit:
+
+    python benchmarks/bench_map.py --scenario config/wells/scenarios/well_b_pd.yaml \
+        --n 6 --duration 30 --stride 6
 """
 
 from __future__ import annotations
@@ -22,8 +30,10 @@ import time
 
 import numpy as np
 
+from drillstring_sim import metrics
 from drillstring_sim.maps import map_scenario, point_scenario
-from drillstring_sim.maps.cli import compute_map
+from drillstring_sim.maps.batch import map_point, scenario_map
+from drillstring_sim.maps.cli import compute_map, map_grid
 from drillstring_sim.simulate import simulate
 
 #: The figures both engines produce, compared after timing.
@@ -48,18 +58,61 @@ def _timed(fn):
     return time.perf_counter() - t0, time.process_time() - c0, out
 
 
+def well_main(a: argparse.Namespace) -> None:
+    """The map of a (well) scenario: lanes at several batch sizes against single runs."""
+    sc = scenario_map(a.scenario, a.duration)
+    wob, vd = np.linspace(20e3, 100e3, a.n), np.linspace(4.0, 12.0, a.n)
+    ww, vv = np.meshgrid(wob, vd, indexing="ij")
+    cells = getattr(sc.plant, "mesh", None)
+    print(f"{sc.controller.law} on {sc.name} ({cells.cells if cells else 4} cells): "
+          f"{a.n} x {a.n} = {ww.size} points of {sc.duration:g} s")
+    best = None
+    for size in a.batch_size or (8, 16, 32, 64):
+        t, c, res = _timed(lambda size=size: map_grid(sc, wob, vd, size))
+        print(f"lanes, batches of {size}: {t:.1f} s wall, {c:.1f} s CPU: "
+              f"{ww.size / t:.2f} points/s")
+        if best is None or t < best[0]:
+            best = (t, size, res)
+    t_batch, size, res = best
+    sample = list(enumerate(zip(ww.ravel(), vv.ravel())))[:: a.stride]
+    t0 = time.perf_counter()
+    for i, (w, v) in sample:
+        r = simulate(map_point(sc, w, v))
+        want = (metrics.steady_state_error(r, min(10.0, sc.duration)), metrics.peak_torque(r),
+                metrics.final_speeds(r, min(10.0, sc.duration))[1])
+        got = (res.ss_error[i], res.peak_torque[i], res.final_bit_speed[i])
+        if got != want:
+            raise SystemExit(f"lane {i} ({w:g} N, {v:g} rad/s) differs from its single run: "
+                             f"{got} against {want}")
+    t_one = (time.perf_counter() - t0) / len(sample)
+    print(f"single runs: {t_one:.2f} s per point on {len(sample)} sampled points: "
+          f"{1 / t_one:.2f} points/s (the lanes equal them bit for bit)")
+    print(f"ratio lanes (batches of {size}) / single runs: "
+          f"{ww.size / t_batch * t_one:.2f}x points/s")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--controller", default="pd")
     p.add_argument("--n", type=int, default=40)
-    p.add_argument("--duration", type=float, default=200.0)
+    p.add_argument("--duration", type=float,
+                   help="run length, s (default 200; with --scenario, the scenario's)")
     p.add_argument("--stride", type=int, default=40, help="loop sample: every STRIDE-th point")
     p.add_argument("--baseline", metavar="FILE",
                    help="another revision's maps/batch.py, timed alternately with this one")
     p.add_argument("--repeat", type=int, default=5,
                    help="runs of each engine with --baseline (median reported)")
+    p.add_argument("--scenario", metavar="FILE",
+                   help="map this (well) scenario instead of the 4-disk chain")
+    p.add_argument("--batch-size", type=int, action="append",
+                   help="with --scenario: lanes per batch (repeatable)")
     a = p.parse_args()
+    if a.scenario:
+        well_main(a)
+        return
+    if a.duration is None:
+        a.duration = 200.0
     wob, vd = np.linspace(5e3, 60e3, a.n), np.linspace(1.0, 12.0, a.n)
     ww, vv = np.meshgrid(wob, vd, indexing="ij")
     print(f"{a.controller}: {a.n} x {a.n} = {ww.size} points of {a.duration:g} s")

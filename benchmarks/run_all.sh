@@ -23,6 +23,8 @@ python benchmarks/bench_recorder.py --seconds "$secs" --json > "$out/recorder.js
 if [ -f benchmarks/bench_map.py ]; then
   echo "== stick-slip map: batched vs loop of single runs"
   python benchmarks/bench_map.py | tee "$out/map.txt"
+  python benchmarks/bench_map.py --scenario config/wells/scenarios/well_b_pd.yaml --n 6 \
+    --duration 30 --stride 6 | tee "$out/map_well.txt"
 fi
 echo "== distributed string: 1 ms steps of the 3 km preset, largest grid within 1 ms, accuracy"
 python benchmarks/bench_distributed.py | tee "$out/distributed.txt"

@@ -1,8 +1,7 @@
 """The oracle for batched lanes against single runs: the same operations, numpy's ``exp``.
 
-A lane of a batched run evaluates the rock-bit friction law with numpy's vectorised ``exp``;
-a single run with ``math.exp`` (the 4-disk chain's ``physics.model``, the distributed
-string's ``physics.distributed``). The two differ in the last bit for a few percent of arguments on
+A lane of a batched run evaluates the friction law with numpy's vectorised ``exp``; a single
+run with ``math.exp``. The two differ in the last bit for a few percent of arguments on
 machines with a SIMD ``exp`` (AVX-512 here), and that is the only operation that differs.
 Inside :func:`numpy_exp`, single runs take numpy's ``exp`` too (numpy's ``exp`` of one float
 is the same function as of an array's elements), so a lane must equal its single run bit
@@ -17,7 +16,6 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 
-import drillstring_sim.physics.distributed as distributed_module
 import drillstring_sim.physics.model as model_module
 
 
@@ -37,7 +35,6 @@ def numpy_exp():
     """Single runs (``rhs`` on floats) use numpy's ``exp`` in the friction law."""
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(model_module, "math", _MathWithNumpyExp())
-        mp.setattr(distributed_module, "math", _MathWithNumpyExp())
         yield
 
 

@@ -18,11 +18,12 @@ them:
 * the figures are reduced by :mod:`drillstring_sim.metrics` (:func:`~metrics.severity_series`,
   :func:`~metrics.trailing_mean`) from the last seconds of each lane.
 
-So a lane equals ``simulate(point_scenario(...))`` of its point (a well's map:
-``simulate(map_point(...))``): bit for bit with the Coulomb law, and to the last bit of
-numpy's vectorised ``exp`` against ``math.exp`` with the rock-bit Stribeck law
-(``drillstring_sim.physics.friction``), which a chaotic stick-slip run may amplify; the
-tests compare bit for bit with numpy's ``exp`` in both, and to a stated tolerance without.
+So a lane equals ``simulate(point_scenario(...))`` of its point: on the chain bit for bit
+with the Coulomb law, and to the last bit of numpy's vectorised ``exp`` against ``math.exp``
+with the Stribeck law (``drillstring_sim.physics.friction``), the tests compare to 1e-9. On
+a distributed string (a well's map, ``simulate(map_point(...))``) bit for bit with either
+law: its lanes take ``math.exp`` per lane in the rock-bit law
+(:data:`~drillstring_sim.physics.distributed_lanes.EXP_PER_LANE`).
 """
 
 from __future__ import annotations

@@ -42,9 +42,10 @@ PROG = "drillstring-map"
 CSV_FIELDS = ("wob_N", "vd_rad_s", "severity", "ss_error_rad_s", "peak_torque_Nm")
 #: Severity index above which a point counts as stick-slip.
 STICK_SLIP_SSI = 0.5
-#: Default grid points per batch, by string model (benchmarks/bench_map.py: a distributed
-#: string's lanes run fastest in batches of a few tens; larger ones leave the cache).
-BATCH_SIZE = {"lumped": 4096, "distributed": 32}
+#: Default grid points per batch, by string model. A distributed string's lanes are hundreds
+#: of nodes each: batches of 32 to 72 run at one speed on Well B (890 elements), 144 are 10 %
+#: slower (benchmarks/bench_map.py --scenario).
+BATCH_SIZE = {"lumped": 4096, "distributed": 64}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -82,40 +82,50 @@ class SubstepKernel:
     """One leapfrog sub-step (kick with implicit friction, then drift) of the string, in
     place, for one run or for L lanes of the same mesh.
 
-    The arrays carry the nodes on their last axis: ``phi``, ``omega`` of shape ``(n,)`` for
-    one run (:class:`DistributedStepper`) or ``(L, n)`` for lanes
+    The state arrays carry the nodes on their last axis: ``phi``, ``omega`` of shape
+    ``(n,)`` for one run (:class:`DistributedStepper`) or ``(L, n)`` for lanes
     (:class:`~drillstring_sim.physics.distributed_lanes.DistributedLanes`); the drive torque,
     WOB and static bit torque are then floats or ``(L,)`` arrays. Every operation is
     elementwise along the lanes, so a lane goes through the floating-point operations of a
     single run in the same order. The bit's slip coefficient is the friction law's formula
-    with ``xp`` (``math`` for one run, ``numpy`` for lanes: the law's array form).
+    with ``xp`` (``math`` for one run; for lanes an ``xp`` over arrays).
 
     Parameters
     ----------
     mesh : StringMesh
-    shape : tuple of int
-        ``(n,)`` or ``(L, n)``, ``n = mesh.n_nodes``: the shape of the work buffers.
+    phi, omega : (n,) or (L, n) arrays, rad and rad/s
+        The state, advanced in place by each call (``n = mesh.n_nodes``). The kernel keeps
+        views of them and of its work buffers, so the hot loop slices nothing.
     """
 
-    def __init__(self, mesh: StringMesh, shape: tuple[int, ...]) -> None:
+    def __init__(self, mesh: StringMesh, phi: np.ndarray, omega: np.ndarray) -> None:
+        if phi.shape != omega.shape or phi.shape[-1] != mesh.n_nodes or phi.ndim > 2:
+            raise ParameterError(f"phi, omega have shapes {phi.shape}, {omega.shape}: need "
+                                 f"({mesh.n_nodes},) or (lanes, {mesh.n_nodes}) both")
         self.mesh = mesh
         st = mesh.string
         wall = st.wall
         self.law = wall.law if wall.mu_static > 0.0 else "none"
         self.bit = st.bit
         self.bit_mu = get_friction_law(st.bit.law)
+        self.phi, self.omega = phi, omega
+        shape = phi.shape
+        # the first and last node: a float of one run, a column of lanes
+        self._first, self._last = (0, -1) if phi.ndim == 1 else ((slice(None), 0),
+                                                                 (slice(None), -1))
         # work buffers: the hot loop allocates nothing
-        edges = (*shape[:-1], shape[-1] - 1)
-        self._tw = np.empty(edges)
+        self._tw = np.empty((*shape[:-1], shape[-1] - 1))
         self._net = np.empty(shape)
         self._vs = np.empty(shape)
         self._imp = np.empty(shape)
         self._sp = np.empty(shape)
         self.mask = np.empty(shape, dtype=bool)
+        self._phi_up, self._phi_down = phi[..., :-1], phi[..., 1:]
+        self._net_up, self._net_down = self._net[..., :-1], self._net[..., 1:]
 
-    def __call__(self, o: SubstepOps, phi: np.ndarray, omega: np.ndarray, u, wob, ts,
-                 on_bottom: bool, xp, v_top: float | None = None):
-        """Advance ``phi``, ``omega`` by one sub-step ``o.dt`` in place.
+    def __call__(self, o: SubstepOps, u, wob, ts, on_bottom: bool, xp,
+                 v_top: float | None = None):
+        """Advance the state by one sub-step ``o.dt`` in place.
 
         ``on_bottom``: whether any WOB is > 0 (a lane at 0 WOB then gets a zero rock
         torque from the formula itself: ``μ · 0 · Rb``). ``v_top`` prescribes the top
@@ -123,14 +133,15 @@ class SubstepKernel:
         before friction and damping, and its sliding impulse (rad/s); :attr:`mask` marks
         the nodes that slide.
         """
+        phi, omega, first, last = self.phi, self.omega, self._first, self._last
         tw, net, vs, imp, sp, mask = self._tw, self._net, self._vs, self._imp, self._sp, self.mask
         # elastic torques, explicit: net torque on every node
-        np.subtract(phi[..., :-1], phi[..., 1:], out=tw)
+        np.subtract(self._phi_up, self._phi_down, out=tw)
         tw *= self.mesh.stiffness
-        np.negative(tw, out=net[..., :-1])
-        net[..., -1] = 0.0
-        net[..., 1:] += tw
-        net[..., 0] += u
+        np.negative(tw, out=self._net_up)
+        net[last] = 0.0
+        self._net_down += tw
+        net[first] += u
         np.multiply(net, o.b, out=vs)
         vs += omega  # predicted speed, before friction and damping
         # sliding impulse per node (speed units), from the speed before the kick
@@ -154,15 +165,15 @@ class SubstepKernel:
         if on_bottom:
             bit = self.bit
             bn = o.b[-1]
-            slide_bit = bn * self.bit_mu(abs(omega[..., -1]), bit.friction, xp) * wob * bit.radius
-            imp[..., -1] += slide_bit
+            slide_bit = bn * self.bit_mu(abs(omega[last]), bit.friction, xp) * wob * bit.radius
+            imp[last] += slide_bit
             cap_bit = cap_bit + bn * ts
         # Moreau: stick where the static level stops the node within the sub-step (`mask`
         # now marks the nodes that slide)
         np.abs(vs, out=sp)
         np.greater(sp, o.cap, out=mask)
-        mask[..., -1] = sp[..., -1] > cap_bit
-        v_bit_pred = vs[..., -1].copy()
+        mask[last] = sp[last] > cap_bit
+        v_bit_pred = vs[last].copy()
         np.sign(vs, out=sp)
         sp *= imp
         vs -= sp
@@ -259,7 +270,7 @@ class DistributedStepper:
         self._ops: dict[float, SubstepOps] = {}
         self._c = node_damping(mesh)
         self._ratio = wall_ratio(mesh)
-        self._kernel = SubstepKernel(mesh, (n,))
+        self._kernel = SubstepKernel(mesh, self.phi, self.omega)
 
     # ------------------------------------------------------------------ views
     @property
@@ -338,8 +349,7 @@ class DistributedStepper:
 
     def _substep(self, o: SubstepOps, u: float, wob: float, ts: float,
                  v_top: float | None) -> None:
-        v_bit_pred, slide_bit = self._kernel(o, self.phi, self.omega, u, wob, ts, wob > 0.0,
-                                             math, v_top)
+        v_bit_pred, slide_bit = self._kernel(o, u, wob, ts, wob > 0.0, math, v_top)
         np.logical_not(self._kernel.mask, out=self.stuck)
         self._bit_bookkeeping(bool(self.stuck[-1]), float(v_bit_pred), o, ts, slide_bit, wob)
         self.drive_torque = u

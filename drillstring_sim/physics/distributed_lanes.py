@@ -11,16 +11,23 @@ nominal step split and the sub-step count of :class:`DistributedStepper`
 of every node each sub-step without events, so there is no event path: each lane goes
 through the floating-point operations of a single run of its point, in the same order.
 
-So a lane equals a single run (``DistributedStepper.advance`` over the same intervals with
-the same held inputs) bit for bit, except where numpy's vectorised ``exp`` in the bit's
-Stribeck law differs from ``math.exp`` in the last bit (``drillstring_sim.physics.friction``).
-The wall's Stribeck law uses numpy's ``exp`` in both.
+The rock-bit law takes ``math.exp`` of each lane's float (:data:`EXP_PER_LANE`), as the
+single run does: numpy's vectorised ``exp`` differs from it in the last bit for some
+arguments (``drillstring_sim.physics.friction``), and stick-slip amplifies such a difference
+over a long run (up to 2.5 % of a figure, steady-state error or peak torque, in a 6 x 6
+Well B map of 30 s runs). It costs one Python call per
+lane per sub-step, about 1 % of the sub-step of a 890-element string. (The wall's Stribeck
+law is numpy's ``exp`` over the nodes in both.) So a lane equals a single run
+(``DistributedStepper.advance`` over the same intervals with the same held inputs) bit for
+bit.
 
 Lanes take a held drive torque only (no prescribed top-drive speed, no torque ramp: the
 observer's inputs) and keep the bit's mode and stick/slip counters, not the rock torque.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -39,7 +46,20 @@ from drillstring_sim.physics.distributed import (
 )
 from drillstring_sim.physics.distributed_mesh import StringMesh
 
-__all__ = ["DistributedLanes"]
+__all__ = ["EXP_PER_LANE", "DistributedLanes"]
+
+
+class _ExpPerLane:
+    """The elementary functions of the rock-bit law over lanes (its ``xp``): ``math.exp``
+    of each lane's float, the single run's function."""
+
+    @staticmethod
+    def exp(v: np.ndarray) -> np.ndarray:
+        return np.array([math.exp(a) for a in v.tolist()])
+
+
+#: ``xp`` of the rock-bit law in lanes (see the module docstring).
+EXP_PER_LANE = _ExpPerLane()
 
 
 class DistributedLanes:
@@ -91,7 +111,7 @@ class DistributedLanes:
         self._phi = np.zeros((lanes, n))
         self._omega = np.zeros((lanes, n))
         self.phi, self.omega = self._phi, self._omega
-        self._kernel = SubstepKernel(mesh, (lanes, n))
+        self._kernel = SubstepKernel(mesh, self._phi, self._omega)
 
     @property
     def x(self) -> np.ndarray:
@@ -132,7 +152,7 @@ class DistributedLanes:
         kernel, mask = self._kernel, self._kernel.mask
         for i in range(nb):
             for _ in range(n_sub):
-                kernel(o, self._phi, self._omega, u, self.wob, self._ts, self._on_bottom, np)
+                kernel(o, u, self.wob, self._ts, self._on_bottom, EXP_PER_LANE)
                 self._bookkeeping(~mask[:, -1])
             self.n_steps += 1
             self.t = t0 + (i + 1) * h if i + 1 < nb else t_end

@@ -2,12 +2,11 @@
 
 Two-path oracle, as ``test_batch_lanes.py`` for the chain: each lane of ``run_batch`` on a
 well's map scenario against ``simulate(map_point(...))`` of its point (the single run
-through the plant's ``PlantModel``, ``DistributedStepper``) reduced by ``metrics``. Inside
-``numpy_exp()`` the single runs take numpy's ``exp`` in the rock-bit law as the lanes do,
-so every figure must equal bit for bit (the lanes run the single run's sub-step kernel,
-elementwise over the lanes; there is no event path). Outside it the rock-bit Stribeck law
-differs in the last bit for some speeds (math.exp against SIMD exp), and stick/slip decisions
-can amplify that: the figures then agree to 1e-9 relative on these short runs.
+through the plant's ``PlantModel``, ``DistributedStepper``) reduced by ``metrics``. Every
+figure must equal bit for bit: the lanes run the single run's sub-step kernel, elementwise
+over the lanes, with ``math.exp`` per lane in the rock-bit law (``EXP_PER_LANE``); there is
+no event path. (With numpy's vectorised ``exp`` there a 1-ulp difference grows through
+stick-slip to 2.5 % of a figure in a Well B map of 30 s runs; the tests would catch it.)
 
 The well is Well B's preset coarsened to 30 elements (the scheme is the same at any
 resolution; 890 elements would only make the test slow) with less wall friction, 6 s runs.
@@ -31,7 +30,6 @@ from drillstring_sim.maps.cli import main
 from drillstring_sim.physics.distributed import DistributedStepper
 from drillstring_sim.physics.distributed_lanes import DistributedLanes
 from drillstring_sim.simulate import simulate
-from tests.lanes_oracle import numpy_exp
 
 WELLS = Path(__file__).resolve().parents[2] / "config" / "wells"
 DURATION = 6.0
@@ -85,22 +83,12 @@ def figures_of_lane(b, i):
 def test_well_lanes_equal_single_runs_bit_for_bit(tmp_path, ctrl, wall):
     sc = scenario_map(write_scenario(tmp_path, CONTROLLERS[ctrl], WALLS[wall]))
     assert sc.plant.mesh.cells == 30 and sc.controller.t_on == 0.0
-    with numpy_exp():
-        b = run_batch(sc, [p[0] for p in POINTS], [p[1] for p in POINTS])
-        for i, (w, v) in enumerate(POINTS):
-            got, want = figures_of_lane(b, i), figures_of_single_run(sc, w, v)
-            # severity is inf where the bit never turns (0 mean speed): equal as floats too
-            assert got == want, (ctrl, wall, w, v, got, want)
-    assert b.n_events.sum() > 0  # some lane sticks and slips
-
-
-def test_well_lanes_with_math_exp_agree_closely(tmp_path):
-    sc = scenario_map(write_scenario(tmp_path, CONTROLLERS["pd"]))
     b = run_batch(sc, [p[0] for p in POINTS], [p[1] for p in POINTS])
     for i, (w, v) in enumerate(POINTS):
         got, want = figures_of_lane(b, i), figures_of_single_run(sc, w, v)
-        assert got[-1] == want[-1], (w, v)  # the same stick/slip transitions
-        np.testing.assert_allclose(got[:-1], want[:-1], rtol=1e-9, atol=1e-9)
+        # severity is inf where the bit never turns (0 mean speed): equal as floats too
+        assert got == want, (ctrl, wall, w, v, got, want)
+    assert b.n_events.sum() > 0  # some lane sticks and slips
 
 
 def test_lanes_equal_the_stepper_over_uneven_intervals():
@@ -113,13 +101,12 @@ def test_lanes_equal_the_stepper_over_uneven_intervals():
     lanes = DistributedLanes(mesh, wob=wob, max_step=1e-3)
     single = [DistributedStepper(mesh, max_step=1e-3) for _ in wob]
     t = 0.0
-    with numpy_exp():
-        for k in range(500):
-            t += 0.0073  # 7.3 physics steps: 8 equal steps of 0.9125 ms each call
-            uk = u * (0.6 + 0.6 * np.sin(k / 25.0))  # down to 0: a bit sticks again
-            lanes.advance(t, uk)
-            for s, w, ui in zip(single, wob.tolist(), uk.tolist()):
-                s.advance(t, ui, w)
+    for k in range(500):
+        t += 0.0073  # 7.3 physics steps: 8 equal steps of 0.9125 ms each call
+        uk = u * (0.6 + 0.6 * np.sin(k / 25.0))  # down to 0: a bit sticks again
+        lanes.advance(t, uk)
+        for s, w, ui in zip(single, wob.tolist(), uk.tolist()):
+            s.advance(t, ui, w)
     for i, s in enumerate(single):
         assert np.array_equal(np.concatenate([lanes.phi[i], lanes.omega[i]]), s.x)
         assert (lanes.bit_mode[i], lanes.n_bit_sticks[i], lanes.n_bit_slips[i]) == (
