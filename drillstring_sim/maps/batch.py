@@ -30,10 +30,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 from drillstring_common.errors import ConfigError, IntegrationError
 from drillstring_common.timebase import ns_to_s, ns_to_s_array, s_to_ns
@@ -82,50 +80,43 @@ def point_scenario(controller: str, wob: float | None, vd: float | None,
     return scenario_from_mapping(doc, where=f"<map {controller}>")
 
 
+#: The start-up drive of a well (MAIN.m's speed loop): not a law a map is drawn for.
+START_UP_DRIVE = "speed_loop"
+
+
 def scenario_map(path: str, duration: float | None = None) -> Scenario:
     """The map's scenario of a scenario file: its plant (either string model) and its
     controller, from rest, the law on from t = 0, sampled at the scenario's control period.
 
-    ``path``: a scenario (``drillstring_sim.scenario``, e.g. a well preset's
-    ``config/wells/scenarios/well_b_softspeed_from_rest.yaml``) or a well scenario with a
-    ``drive:`` (``drillstring_sim.wells.scenarios``, e.g. ``well_b_pd.yaml``): the map runs
-    its controller only (the drive, MAIN.m's speed loop, hands over to the law at its
-    ``t_on`` in a single run; a map point starts the law from rest). The grid gives each
-    point its WOB (constant from t = 0, replacing the scenario's WOB schedule) and desired
-    speed ``vd``. ``duration``: s, the scenario's by default.
+    ``path``: a scenario file (``drillstring_sim.scenario``), e.g. a well's
+    ``config/wells/scenarios/well_b_softspeed_from_rest.yaml``. A ``start_law`` (the well's
+    speed loop until the law's ``t_on``, as in ``well_b_pd.yaml``) is dropped: a map point
+    starts the law itself from rest. The grid gives each point its WOB (constant from
+    t = 0, replacing the scenario's WOB schedule) and desired speed ``vd``. ``duration``:
+    s, the scenario's by default.
 
     Raises
     ------
     ConfigError
-        The file is not a scenario, or it has no controller (a drive-only well scenario).
+        The file is not a scenario, or its controller is the start-up drive itself
+        (``speed_loop``: a drive-only scenario such as ``well_b_stick_slip.yaml``).
     """
-    try:
-        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError):
-        doc = None  # load_scenario names the problem (or finds a preset of that name)
-    if isinstance(doc, Mapping) and "drive" in doc:
-        from drillstring_sim.wells.scenarios import load_well_scenario
-
-        ws = load_well_scenario(path)
-        if ws.controller is None:
-            raise ConfigError(
-                f"{path}: a drive-only well scenario (drive: {ws.drive['law']}, no "
-                "controller:): a map runs a controller from rest; give a scenario with a "
-                "controller: block, e.g. config/wells/scenarios/well_b_pd.yaml")
-        name, plant, ctrl, period = ws.name, ws.plant, ws.controller, ws.control_period
-        base = ws.duration
-    else:
-        sc = load_scenario(path)
-        name, plant, ctrl, period = sc.name, sc.plant, sc.controller, sc.control_period
-        base = sc.duration
+    sc = load_scenario(path)
+    law = sc.controller.law
+    if law == START_UP_DRIVE:
+        raise ConfigError(
+            f"{path}: a drive-only scenario (controller: {law}, the well's start-up speed loop, "
+            "and no stick-slip law): a map runs a stick-slip law from rest; give a scenario "
+            "whose controller is one (e.g. config/wells/scenarios/well_b_pd.yaml)")
     return Scenario(
-        name=f"map_{name}",
-        description=f"stick-slip map point of {name}: from rest, law on at t = 0",
-        plant=replace(plant, wob=0.0),
-        controller=ctrl.with_values({"t_on": 0.0}, where=f"{path}: controller"),
-        duration=base if duration is None else duration,
+        name=f"map_{sc.name}",
+        description=f"stick-slip map point of {sc.name}: from rest, law on at t = 0",
+        plant=replace(sc.plant, wob=0.0),
+        controller=sc.controller.with_values({"t_on": 0.0, "start_law": "none"},
+                                             where=f"{path}: controller"),
+        duration=sc.duration if duration is None else duration,
         control_mode="sampled",
-        control_period=period,
+        control_period=sc.control_period,
     )
 
 

@@ -10,8 +10,9 @@ Without --scenario the string is the paper's 4-disk chain (sampled at 10 ms, rk4
 under --controller with its default gains. With --scenario FILE the map runs that scenario's
 string and controller: a well (a distributed string, config/wells/scenarios/*.yaml) at the
 scenario's resolution, physics step and control period, for --duration (default: the
-scenario's); its drive: block (MAIN.m's speed loop) and WOB schedule are not used, the grid
-gives each point its WOB and vd. A drive-only scenario (no controller:) is refused.
+scenario's); its start_law (the well's speed loop before t_on) and WOB schedule are not
+used, the grid gives each point its WOB and vd. A drive-only scenario (controller:
+speed_loop, the start-up drive itself) is refused.
 
 Examples:
   drillstring-map --controller pid --wob 5kN:60kN:12 --vd 1:12:12 -o map.png --csv map.csv

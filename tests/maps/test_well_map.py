@@ -115,24 +115,26 @@ def test_lanes_equal_the_stepper_over_uneven_intervals():
     assert lanes.n_bit_slips.sum() > 0 and lanes.n_bit_sticks.sum() > 0
 
 
-def test_scenario_map_of_a_well_scenario_with_a_drive():
-    """well_b_pd: the drive hands over to PD at 30 s in a single run; a map point runs PD
-    from rest, at the grid's WOB (the schedule dropped), on the preset's 890 elements."""
+def test_scenario_map_of_a_well_scenario_with_a_start_law():
+    """well_b_pd: the speed loop hands over to PD at 30 s in a single run; a map point runs
+    PD from rest, at the grid's WOB (the schedule dropped), on the preset's 890 elements."""
     sc = scenario_map(str(WELLS / "scenarios" / "well_b_pd.yaml"), 40.0)
+    v = sc.controller.values()
     assert sc.controller.law == "pd" and sc.controller.t_on == 0.0
-    assert sc.controller.values()["pd.k1"] == 300.0
+    assert v["start_law"] == "none" and v["pd.k1"] == 300.0
     assert sc.plant.mesh.cells == 890 and sc.plant.wob == 0.0 and not sc.wob_schedule
     assert sc.duration == 40.0 and sc.control_mode == "sampled"
     assert scenario_map(str(WELLS / "scenarios" / "well_b_pd.yaml")).duration == 120.0
 
 
-def test_a_drive_only_well_scenario_is_refused(capsys):
-    path = str(WELLS / "scenarios" / "well_b_stick_slip.yaml")
-    with pytest.raises(ConfigError, match="drive-only.*no controller"):
+@pytest.mark.parametrize("name", ["well_b_stick_slip.yaml", "well_b_startup.yaml"])
+def test_a_drive_only_well_scenario_is_refused(capsys, name):
+    path = str(WELLS / "scenarios" / name)
+    with pytest.raises(ConfigError, match="drive-only.*speed_loop"):
         scenario_map(path)
     assert main(["--scenario", path, "--wob", "10kN:20kN:2", "--vd", "4:8:2"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("drillstring-map: error:") and "well_b_stick_slip.yaml" in err
+    assert err.startswith("drillstring-map: error:") and name in err and err.count("\n") == 1
 
 
 def test_cli_controller_must_match_the_scenario(tmp_path, capsys):
