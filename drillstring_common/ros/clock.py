@@ -20,10 +20,6 @@ import time
 from drillstring_common.errors import ParameterError
 from drillstring_common.timebase import ns_to_s
 
-#: What ``/clock`` is: the topic, its type and the QoS rclpy's TimeSource subscribes with.
-CLOCK_TOPIC = "/clock"
-CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
-
 
 class SimClock:
     """``use_sim_time``: the time of the last ``/clock`` message, 0 before the first.

@@ -34,8 +34,8 @@ from cyclonedds.domain import DomainParticipant
 from cyclonedds.topic import Topic
 
 from drillstring_common.errors import TransportError
-from drillstring_common.ros import msgs, names, qos, rosout
-from drillstring_common.ros.clock import CLOCK_TOPIC, CLOCK_TYPE, NodeClock
+from drillstring_common.ros import msgs, names, qos, rosout, topics
+from drillstring_common.ros.clock import NodeClock
 from drillstring_common.ros.dds import config
 from drillstring_common.ros.dds._discovery import GraphAnnouncer
 from drillstring_common.ros.dds._pubsub import (
@@ -201,7 +201,7 @@ class DdsNode(Node):
         self._clock.use_sim_time(on)
         if on and self._clock_sub is None:
             self._clock_sub = self.create_subscription(
-                CLOCK_TOPIC, CLOCK_TYPE, qos.CLOCK,
+                topics.CLOCK_TOPIC.name, topics.CLOCK_TOPIC.type_name, topics.CLOCK_TOPIC.qos,
                 lambda c: self._clock.on_clock(msgs.to_nanoseconds(c.clock)))
             # /clock does not wake the node (a lockstep plant sends one a step): it is taken
             # with every dispatch, before the messages that came after it, and when asked
