@@ -22,6 +22,7 @@ from typing import Any
 from drillstring_common.errors import ParameterError, TransportError
 from drillstring_common.ros import cdr, codec, msgs
 from drillstring_common.ros import qos as rig_qos
+from drillstring_common.ros.endpoints import Callback, Client, Publisher, Subscription
 from drillstring_common.ros.parameters import USE_SIM_TIME, OnChange, OnSet, ParameterSpec, Value
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.rclpy_convert import (
@@ -32,15 +33,7 @@ from drillstring_common.ros.rclpy_convert import (
     type_support,
 )
 from drillstring_common.ros.ros_args import RosArgs
-from drillstring_common.ros.transport import (
-    Callback,
-    Client,
-    Node,
-    Publisher,
-    Subscription,
-    Transport,
-    resolve_domain_id,
-)
+from drillstring_common.ros.transport import Node, Transport, resolve_domain_id
 
 _log = logging.getLogger(__name__)
 #: Seconds between looks at the graph for new publishers (adaptive subscriptions).

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import jazzy_env
 import numpy as np
@@ -49,12 +50,12 @@ def test_ros2_bag_info_reads_every_kind_of_bag_we_write(domain, tmp_path, procs)
                       str(ROOT / "config" / "paper.yaml"))
     rec = procs.rig(domain, "recorder", "drillstring_sim.nodes.recorder", "-o", str(live),
                     "--backend", "dds")
-    time.sleep(4)
+    time.sleep(2.5)  # 250 samples and more
     assert rec.stop(signal.SIGINT) == 0, rec.output()
     killed = tmp_path / "killed.mcap"
     rec2 = procs.rig(domain, "recorder2", "drillstring_sim.nodes.recorder", "-o", str(killed),
                      "--backend", "dds")
-    time.sleep(4)
+    time.sleep(2.5)
     rec2.kill()  # SIGKILL: no summary, no rosbag2 record
     plant.stop()
     repaired = tmp_path / "repaired.mcap"
@@ -77,7 +78,8 @@ def test_ros2_bag_info_reads_every_kind_of_bag_we_write(domain, tmp_path, procs)
             rig.kill()
             rig.wait()
     assert "interrupted by SIGTERM" in log.read_text()
-    for path in (offline, lockstep, live, repaired, interrupted):
+
+    def check(path):
         info = bag_info(domain, path)
         ours = open_bag(path)
         assert info["distro"] == "jazzy", path
@@ -87,6 +89,10 @@ def test_ros2_bag_info_reads_every_kind_of_bag_we_write(domain, tmp_path, procs)
         played = jazzy_env.ros2("bag", "play", str(path), "--playback-duration", "1",
                                 "--rate", "10", domain=domain, timeout=60)
         assert "Exception" not in played.stderr + played.stdout, played.stderr
+
+    # two bags at a time (each check is two ros2 CLI start-ups); map re-raises a failure
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(check, (offline, lockstep, live, repaired, interrupted)))
 
 
 def test_ros2_bag_play_into_a_fresh_controller_reproduces_the_commands(domain, tmp_path, procs,

@@ -63,7 +63,7 @@ def test_fast_dds_shell_sees_and_drives_the_rig(domain, start_rig, watch, procs)
     for node in (PLANT, "/probe/native_cyclone"):
         try:
             p = fast(domain, "param", "get", node, "use_sim_time", "--no-daemon",
-                     timeout=12, check=False)
+                     timeout=8, check=False)
             reached = "Boolean value is" in p.stdout
         except AssertionError:  # waits for the service until our timeout
             reached = False

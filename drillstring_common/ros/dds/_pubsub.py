@@ -19,8 +19,8 @@ from drillstring_common.ros import cdr, codec, msgs, names
 from drillstring_common.ros.dds._discovery import gid_of
 from drillstring_common.ros.dds._qos import endpoint_qos
 from drillstring_common.ros.dds._raw import take_raw, write_raw
+from drillstring_common.ros.endpoints import Callback, Publisher, Subscription
 from drillstring_common.ros.qos import QosProfile
-from drillstring_common.ros.transport import Callback, Publisher, Subscription
 
 _log = logging.getLogger(__name__)
 #: Samples taken per reader per dispatch; the spin loop comes back for more.
@@ -38,7 +38,7 @@ def delete_entity(entity: Any) -> None:
 
 
 class DdsPublisher(Publisher):
-    """A DDS DataWriter for one ROS topic (see :class:`~drillstring_common.ros.transport.Publisher`)."""
+    """A DDS DataWriter for one ROS topic (see :class:`~drillstring_common.ros.endpoints.Publisher`)."""
 
     def __init__(self, node: Any, topic: str, type_name: str, qos: QosProfile) -> None:
         self.topic, self.type_name, self.qos = topic, type_name, qos
@@ -120,7 +120,7 @@ class _Reader:
 
 class DdsSubscription(Subscription):
     """A DDS DataReader for one ROS topic (see
-    :class:`~drillstring_common.ros.transport.Subscription`)."""
+    :class:`~drillstring_common.ros.endpoints.Subscription`)."""
 
     def __init__(self, node: Any, topic: str, type_name: str, qos: QosProfile,
                  callback: Callback, *, raw: bool = False) -> None:

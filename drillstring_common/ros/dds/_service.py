@@ -39,8 +39,8 @@ from drillstring_common.ros.dds._discovery import gid_of
 from drillstring_common.ros.dds._pubsub import delete_entity
 from drillstring_common.ros.dds._qos import endpoint_qos
 from drillstring_common.ros.dds._raw import take_raw, write_raw
+from drillstring_common.ros.endpoints import Client, Service
 from drillstring_common.ros.qos import QosProfile
-from drillstring_common.ros.transport import Client, Service
 
 _log = logging.getLogger(__name__)
 _HEADER = {0: struct.Struct(">Qq"), 1: struct.Struct("<Qq")}

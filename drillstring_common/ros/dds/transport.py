@@ -47,6 +47,7 @@ from drillstring_common.ros.dds._pubsub import (
 )
 from drillstring_common.ros.dds._qos import participant_qos, profile_of
 from drillstring_common.ros.dds._service import DdsClient, DdsService, Handler, service_id
+from drillstring_common.ros.endpoints import Callback, RawSample
 from drillstring_common.ros.parameters import (
     USE_SIM_TIME,
     OnChange,
@@ -57,7 +58,7 @@ from drillstring_common.ros.parameters import (
 )
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.ros_args import RosArgs
-from drillstring_common.ros.transport import Callback, Node, RawSample, Transport, resolve_domain_id
+from drillstring_common.ros.transport import Node, Transport, resolve_domain_id
 
 __all__ = ["DdsClient", "DdsNode", "DdsPublisher", "DdsService", "DdsSubscription", "DdsTransport",
            "RawSample"]
