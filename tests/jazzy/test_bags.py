@@ -50,12 +50,12 @@ def test_ros2_bag_info_reads_every_kind_of_bag_we_write(domain, tmp_path, procs)
                       str(ROOT / "config" / "paper.yaml"))
     rec = procs.rig(domain, "recorder", "drillstring_sim.nodes.recorder", "-o", str(live),
                     "--backend", "dds")
-    time.sleep(2.5)  # 250 samples and more
+    time.sleep(4)
     assert rec.stop(signal.SIGINT) == 0, rec.output()
     killed = tmp_path / "killed.mcap"
     rec2 = procs.rig(domain, "recorder2", "drillstring_sim.nodes.recorder", "-o", str(killed),
                      "--backend", "dds")
-    time.sleep(2.5)
+    time.sleep(4)
     rec2.kill()  # SIGKILL: no summary, no rosbag2 record
     plant.stop()
     repaired = tmp_path / "repaired.mcap"
