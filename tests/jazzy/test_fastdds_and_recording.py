@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import re
 import signal
+from concurrent.futures import ThreadPoolExecutor
 
 import jazzy_env
 
@@ -60,14 +61,18 @@ def test_fast_dds_shell_sees_and_drives_the_rig(domain, start_rig, watch, procs)
     watch.until(lambda: float(watch.diagnostics()[-1]["wob"]) == 21000.0, 10,
                 "WOB from a Fast DDS ros2 topic pub")
     # parameters: no RMW reaches the other's services, the native Cyclone node included
-    for node in (PLANT, "/probe/native_cyclone"):
+    def reached(node):
         try:
             p = fast(domain, "param", "get", node, "use_sim_time", "--no-daemon",
                      timeout=8, check=False)
-            reached = "Boolean value is" in p.stdout
+            return "Boolean value is" in p.stdout
         except AssertionError:  # waits for the service until our timeout
-            reached = False
-        assert not reached, node
+            return False
+
+    with ThreadPoolExecutor(2) as pool:  # both probes wait out the timeout: side by side
+        probes = dict(zip((PLANT, "/probe/native_cyclone"),
+                          pool.map(reached, (PLANT, "/probe/native_cyclone"))))
+    assert not any(probes.values()), probes
     # and from a Cyclone shell the same parameters are there
     cyclone = jazzy_env.ros2("param", "get", PLANT, "use_sim_time", "--no-daemon",
                              domain=domain).stdout

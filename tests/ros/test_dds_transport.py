@@ -55,7 +55,8 @@ pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]
 
 ROOT = Path(__file__).resolve().parents[2]
 NETWORK_ENV = "DRILLSTRING_DDS_NETWORK"
-DOMAIN = 1 + (os.getpid() % 100) * 2  # 1, 3, ..., 199: raw endpoint here, project in children
+# 1, 3, ..., 167: raw endpoint here, project in children; 170..189 are other modules' own
+DOMAIN = 1 + (os.getpid() % 84) * 2
 LOCAL_DOMAIN = DOMAIN + 1  # project transport inside this process
 def padded_equal(received: bytes, own: bytes) -> bool:
     # a writer may pad the payload to a multiple of 4 with zeros
