@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 import re
 import subprocess
 import sys
@@ -19,6 +18,11 @@ from typing import Any
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT / "tests") not in sys.path:  # the node processes' environment: tests/node_procs
+    sys.path.insert(0, str(ROOT / "tests"))
+
+from node_procs import node_env
+
 #: The soak's rig namespace: not the tests' default /drillstring, so no test rig on the same
 #: domain shares its topics (only the absolute /diagnostics).
 NAMESPACE = "/soak"
@@ -34,14 +38,6 @@ STOP_RE = re.compile(r"stopped at t = ([\d.]+) s: (.*)$")
 #: one publish period; the margin covers the kill landing between a sample and its command.
 TRIP_AFTER_KILL_S = (0.4, 3.0)
 
-
-def node_env(domain: int) -> dict[str, str]:
-    """The nodes' environment: the domain, and the rig's own loopback Cyclone configuration."""
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("CYCLONEDDS_URI", "DRILLSTRING_DDS_NETWORK")}
-    env["ROS_DOMAIN_ID"] = str(domain)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return env
 
 
 def rss_figures(inst: Any, warmup: float) -> dict:

@@ -214,12 +214,15 @@ class Client(ABC):
 
     name: str
     type_name: str
+    #: ROS name and :mod:`~drillstring_common.ros.msgs` class of the request (set by the backend).
+    request_type: str
+    _req_cls: type
+    _closed: bool
 
     @abstractmethod
     def service_is_ready(self) -> bool:
         """Whether a server of the service is matched (a call would reach it)."""
 
-    @abstractmethod
     def call_async(self, request: Any, on_response: Callback) -> int:
         """Send ``request`` (the ``pkg/srv/Name_Request`` message class of
         :mod:`~drillstring_common.ros.msgs`); ``on_response(response)`` runs in the spinning
@@ -232,6 +235,16 @@ class Client(ABC):
         TransportError
             If the client is closed or the middleware fails.
         """
+        if type(request) is not self._req_cls:
+            raise ParameterError(f"client of {self.name!r} sends {self.request_type}, got "
+                                 f"{type(request).__name__}")
+        if self._closed:
+            raise TransportError(f"client of {self.name!r} is closed")
+        return self._call(request, on_response)
+
+    @abstractmethod
+    def _call(self, request: Any, on_response: Callback) -> int:
+        """Send a checked request; the backend's half of :meth:`call_async`."""
 
     @abstractmethod
     def forget(self, request_id: int) -> None:

@@ -8,6 +8,7 @@ node's logger (ROS console format, ``/rosout``, the log file) is the one to log 
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import logging
 import sys
@@ -16,6 +17,14 @@ from typing import Any
 
 from drillstring_common.cli import Stopper, startup
 from drillstring_common.ros.ros_args import RosArgs
+
+
+def add_backend_argument(parser: argparse.ArgumentParser) -> None:
+    """Every node's ``--backend`` (``args.backend``, what :func:`ros_node` opens)."""
+    from drillstring_common.ros.transport import BACKENDS
+
+    parser.add_argument("--backend", choices=BACKENDS, default="auto",
+                        help="transport backend (default auto: rclpy if importable, else dds)")
 
 
 def setup_logging(name: str, ros_args: RosArgs | None = None) -> logging.Logger:

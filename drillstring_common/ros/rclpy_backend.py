@@ -235,14 +235,9 @@ class RclpyClient(Client):
     def service_is_ready(self) -> bool:
         return bool(self._cli.service_is_ready())
 
-    def call_async(self, request: Any, on_response: Callback) -> int:
+    def _call(self, request: Any, on_response: Callback) -> int:
         from rclpy.serialization import deserialize_message, serialize_message
 
-        if type(request) is not self._req_cls:
-            raise ParameterError(f"client of {self.name!r} sends {self.request_type}, got "
-                                 f"{type(request).__name__}")
-        if self._closed:
-            raise TransportError(f"client of {self.name!r} is closed")
         self._seq += 1
         seq = self._seq
         future = self._cli.call_async(deserialize_message(msgs.encode(request),

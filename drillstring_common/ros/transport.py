@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import os
 from abc import ABC, abstractmethod
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 from drillstring_common.errors import ParameterError, TransportError, UnknownNameError
 from drillstring_common.ros import names
@@ -46,6 +46,8 @@ from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.ros_args import RosArgs
 
 Backend = Literal["auto", "dds", "rclpy"]
+#: The backend names ``create_transport`` (and every node's ``--backend``) accepts.
+BACKENDS: tuple[str, ...] = get_args(Backend)
 
 #: Largest domain id the RTPS port mapping allows (PB 7400, DG 250, 16-bit ports).
 DOMAIN_ID_MAX = 232
@@ -353,7 +355,7 @@ def create_transport(backend: Backend = "auto", domain_id: int | None = None, *,
     TransportError
         If the chosen backend cannot start (e.g. ``"rclpy"`` without rclpy).
     """
-    if backend not in ("auto", "dds", "rclpy"):
+    if backend not in BACKENDS:
         raise UnknownNameError(f"transport backend {backend!r}: must be 'auto', 'dds' or 'rclpy'")
     domain_id = resolve_domain_id(domain_id)
     if backend == "auto":

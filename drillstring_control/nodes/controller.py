@@ -37,7 +37,7 @@ from typing import Any
 
 from drillstring_common.cli import Stopper, node_main, startup
 from drillstring_common.ros import topics
-from drillstring_common.ros.node_main import ros_node
+from drillstring_common.ros.node_main import add_backend_argument, ros_node
 from drillstring_common.ros.parameters import LiveConfig, ParameterSpec
 from drillstring_common.ros.realtime import add_realtime_arguments
 from drillstring_common.ros.ros_args import parse_ros_args
@@ -63,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    add_backend_argument(p)
     p.add_argument("--controller", metavar="NAME", choices=tuple(registry.LAWS),
                    help="control law (overrides the controller parameter): "
                    + ", ".join(registry.LAWS))

@@ -15,6 +15,7 @@ show its answer).
 
 from __future__ import annotations
 
+import argparse
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -108,3 +109,17 @@ class RateLimit:
             return True
         self.refused += 1
         return False
+
+
+def add_view_server_arguments(parser: argparse.ArgumentParser, default_port: int) -> None:
+    """The options every live-view server takes: the rig it shows (``--namespace``), where it
+    listens (``--host``, ``--port``) and how often it reports on ``/diagnostics``."""
+    parser.add_argument("--namespace", help=f"rig namespace (default {topics.DEFAULT_NAMESPACE}; "
+                        "or --ros-args -r __ns:=/NS)")
+    parser.add_argument("--host", default="127.0.0.1",
+                        help="address to listen on (default 127.0.0.1, loopback only; "
+                        "0.0.0.0 opens it to the network)")
+    parser.add_argument("--port", type=int, default=default_port,
+                        help=f"TCP port (default {default_port}; 0 picks a free one)")
+    parser.add_argument("--diagnostics-period", type=float, default=1.0, metavar="S",
+                        help="wall seconds between /diagnostics messages (default 1)")

@@ -37,13 +37,18 @@ from drillstring_common.checks import integer, positive
 from drillstring_common.cli import Stopper, node_main, startup
 from drillstring_common.errors import ParameterError
 from drillstring_common.ros import names, topics
-from drillstring_common.ros.node_main import node_ros_args, ros_node
+from drillstring_common.ros.node_main import add_backend_argument, node_ros_args, ros_node
 from drillstring_common.ros.parameter_services import ParameterClient
 from drillstring_common.ros.parameters import SetResult
 from drillstring_common.ros.topics import CONSOLE_NODE, CONTROLLER_NODE
 from drillstring_sim.nodes._console_core import ConsoleCore, VdRequests
 from drillstring_sim.nodes._diagnostics import diagnostic_array
-from drillstring_sim.nodes._operator import COMMAND_TOPICS, VD_PARAMETER, OperatorCommand
+from drillstring_sim.nodes._operator import (
+    COMMAND_TOPICS,
+    VD_PARAMETER,
+    OperatorCommand,
+    add_view_server_arguments,
+)
 from drillstring_sim.nodes._plant_node_core import OK, WARN, Diagnostics
 
 PROG = "drillstring-console"
@@ -55,12 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("--namespace", help=f"rig namespace (default {topics.DEFAULT_NAMESPACE}; "
-                   "or --ros-args -r __ns:=/NS)")
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address to listen on (default 127.0.0.1, loopback only)")
-    p.add_argument("--port", type=int, default=DEFAULT_PORT,
-                   help=f"TCP port (default {DEFAULT_PORT}; 0 picks a free one)")
+    add_view_server_arguments(p, DEFAULT_PORT)
     p.add_argument("--history", type=float, default=180.0, metavar="S",
                    help="node seconds of history in the plots (default 180)")
     p.add_argument("--ssi-window", type=float, default=20.0, metavar="S",
@@ -68,11 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "project's convention)")
     p.add_argument("--outbox", type=int, default=64, metavar="N",
                    help="updates queued per browser before the oldest is dropped (default 64)")
-    p.add_argument("--diagnostics-period", type=float, default=1.0, metavar="S",
-                   help="wall seconds between /diagnostics messages (default 1)")
     p.add_argument("--vd-timeout", type=float, default=5.0, metavar="S",
                    help="longest wait for the controller's answer to a vd change (default 5)")
-    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    add_backend_argument(p)
     return p
 
 

@@ -37,11 +37,15 @@ from drillstring_common.checks import integer, positive
 from drillstring_common.cli import Stopper, node_main, startup
 from drillstring_common.errors import ParameterError, StartupError
 from drillstring_common.ros import topics
-from drillstring_common.ros.node_main import node_ros_args, ros_node
+from drillstring_common.ros.node_main import add_backend_argument, node_ros_args, ros_node
 from drillstring_common.ros.topics import FOXGLOVE_NODE
 from drillstring_sim.nodes._diagnostics import diagnostic_array
 from drillstring_sim.nodes._foxglove_core import CLIENT_ENCODINGS, CLOCK_MODES, BridgeCore
-from drillstring_sim.nodes._operator import COMMAND_TOPICS, OperatorCommand
+from drillstring_sim.nodes._operator import (
+    COMMAND_TOPICS,
+    OperatorCommand,
+    add_view_server_arguments,
+)
 
 PROG = "drillstring-foxglove"
 NODE = FOXGLOVE_NODE
@@ -56,13 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("--namespace", help=f"rig namespace (default {topics.DEFAULT_NAMESPACE}; "
-                   "or --ros-args -r __ns:=/NS)")
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address to listen on (default 127.0.0.1, loopback only; 0.0.0.0 "
-                   "opens it to the network)")
-    p.add_argument("--port", type=int, default=DEFAULT_PORT,
-                   help=f"TCP port (default {DEFAULT_PORT}; 0 picks a free one)")
+    add_view_server_arguments(p, DEFAULT_PORT)
     p.add_argument("--clock", choices=CLOCK_MODES, default="auto",
                    help="time source: sim (/clock), wall, or auto (sim once a /clock "
                    "arrives; default)")
@@ -70,9 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="per-client outbox, messages (default 1024; the oldest is dropped)")
     p.add_argument("--rate-limit", type=float, default=20.0, metavar="HZ",
                    help="messages/s one client may publish (default 20)")
-    p.add_argument("--diagnostics-period", type=float, default=1.0, metavar="S",
-                   help="wall seconds between /diagnostics messages (default 1)")
-    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    add_backend_argument(p)
     return p
 
 

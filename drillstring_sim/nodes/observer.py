@@ -28,7 +28,7 @@ from typing import Any
 
 from drillstring_common.cli import Stopper, node_main, startup
 from drillstring_common.ros import topics
-from drillstring_common.ros.node_main import node_ros_args, ros_node
+from drillstring_common.ros.node_main import add_backend_argument, node_ros_args, ros_node
 from drillstring_sim.nodes._observer_core import SPEED_JOINT, TORQUE_JOINT, ObserverCore
 from drillstring_sim.wells.config import load_well
 from drillstring_sim.wells.observer import BitSpeedObserver
@@ -61,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "it; default 0)")
     p.add_argument("--namespace", help=f"rig namespace (default {topics.DEFAULT_NAMESPACE}; "
                    "or --ros-args -r __ns:=/NS)")
-    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    add_backend_argument(p)
     return p
 
 

@@ -34,7 +34,7 @@ from drillstring_common.errors import StartupError
 from drillstring_common.ros import topics
 from drillstring_common.ros.clock import TIME_MODES, check_rate
 from drillstring_common.ros.latency import LatencyHistogram
-from drillstring_common.ros.node_main import ros_node
+from drillstring_common.ros.node_main import add_backend_argument, ros_node
 from drillstring_common.ros.parameters import LiveConfig
 from drillstring_common.ros.realtime import add_realtime_arguments
 from drillstring_common.ros.ros_args import parse_ros_args
@@ -80,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="longest wait for those subscribers (default 30 s)")
     p.add_argument("--diagnostics-period", type=float, default=1.0, metavar="S",
                    help="node seconds between /diagnostics messages (default 1)")
-    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    add_backend_argument(p)
     p.add_argument("--stats", metavar="FILE.json",
                    help="write counters, step lateness and command latencies here at exit")
     add_realtime_arguments(p, busy_wait_help=(

@@ -58,7 +58,7 @@ from typing import Any, Literal
 from drillstring_common.cli import EXIT_FAILED, EXIT_OK, Stopper, run_node, startup
 from drillstring_common.errors import BagError, ParameterError, StartupError, UnknownNameError
 from drillstring_common.ros import cdr
-from drillstring_common.ros.node_main import node_ros_args
+from drillstring_common.ros.node_main import add_backend_argument, node_ros_args
 from drillstring_common.ros.qos import QosProfile, lossless
 from drillstring_common.ros.topics import ALL_TOPICS, CLOCK_TOPIC, DEFAULT_NAMESPACE, TopicSpec
 from drillstring_common.timebase import NS_PER_S, stamp_to_ns
@@ -396,8 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--flush-interval", type=float, default=1.0, metavar="S",
                    help="flush a chunk at least this often, wall s (default 1)")
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
-    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto",
-                   help="transport backend (default: rclpy if importable, else dds)")
+    add_backend_argument(p)
     p.add_argument("--duration", type=float, metavar="S",
                    help="stop by itself after this many wall seconds")
     return p

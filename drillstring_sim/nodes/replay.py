@@ -41,7 +41,7 @@ from drillstring_common.errors import (
     UnknownNameError,
 )
 from drillstring_common.progress import progress
-from drillstring_common.ros.node_main import node_ros_args
+from drillstring_common.ros.node_main import add_backend_argument, node_ros_args
 from drillstring_common.ros.qos import QosProfile
 from drillstring_common.ros.topics import CLOCK_TOPIC
 from drillstring_common.timebase import NS_PER_S, s_to_ns
@@ -305,8 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--delay", type=float, default=0.5, metavar="S",
                    help="wall s between creating the publishers and the first message, "
                    "for DDS discovery to match subscribers (default 0.5)")
-    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto",
-                   help="transport backend (default: rclpy if importable, else dds)")
+    add_backend_argument(p)
     p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress bar and no report at the end (warnings still)")
     return p

@@ -52,7 +52,7 @@ from drillstring_common.errors import StartupError
 from drillstring_common.progress import progress
 from drillstring_common.ros import topics
 from drillstring_common.ros.clock import TIME_MODES, check_rate
-from drillstring_common.ros.node_main import ros_node
+from drillstring_common.ros.node_main import add_backend_argument, ros_node
 from drillstring_common.ros.qos import lossless
 from drillstring_common.ros.ros_args import RosArgs, parse_ros_args
 from drillstring_common.timebase import ns_to_s, s_to_ns
@@ -93,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, metavar="S", help="override the scenario's")
     p.add_argument("--physics-step", type=float, metavar="S", help="override the scenario's")
     p.add_argument("--namespace", default=topics.DEFAULT_NAMESPACE)
-    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    add_backend_argument(p)
     p.add_argument("--save-result", metavar="FILE.npz",
                    help="save what the launcher received (samples, commands) as arrays")
     p.add_argument("--startup-timeout", type=float, default=30.0, metavar="S")

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from drillstring_common.cli import EXIT_FAILED, Stopper, node_main, startup
 from drillstring_common.errors import ParameterError, StartupError
 from drillstring_common.ros import topics
-from drillstring_common.ros.node_main import ros_node
+from drillstring_common.ros.node_main import add_backend_argument, ros_node
 from drillstring_common.ros.ros_args import parse_ros_args
 
 PROG = "drillstring-wob"
@@ -69,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "or --ros-args -r __ns:=/NS)")
     p.add_argument("--timeout", type=float, default=10.0, metavar="S",
                    help="longest wait for a subscriber and its acknowledgement (default 10 s)")
-    p.add_argument("--backend", choices=("auto", "dds", "rclpy"), default="auto")
+    add_backend_argument(p)
     return p
 
 

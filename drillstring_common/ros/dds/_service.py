@@ -272,12 +272,7 @@ class DdsClient(Client):
         except DDSException:
             return False
 
-    def call_async(self, request: Any, on_response: OnResponse) -> int:
-        if type(request) is not self._req_cls:
-            raise ParameterError(f"client of {self.name!r} sends {self.request_type}, got "
-                                 f"{type(request).__name__}")
-        if self._closed:
-            raise TransportError(f"client of {self.name!r} is closed")
+    def _call(self, request: Any, on_response: OnResponse) -> int:
         self._seq += 1
         encoded = msgs.encode(request)
         write_raw(self._writer._ref, encoded[:4] + _HEADER[1].pack(self._guid, self._seq)
