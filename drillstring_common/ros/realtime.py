@@ -8,6 +8,10 @@ period late ~200 times a minute; the same loop polling the clock on its own CPU 
 ``benchmarks/bench_realtime.py``. Hence:
 
 - ``--busy-wait`` (the plant's and the controller's): poll instead of sleeping;
+- ``--poll-us US`` (:func:`poll_then_spin`): before each blocking wait, keep taking messages
+  for up to US µs. A lockstep round trip is shorter than a halted vCPU's wake-up: a node
+  that sleeps as soon as it has answered pays that wake-up on every step (the rig passes
+  :data:`LOCKSTEP_POLL_US` in lockstep, ``benchmarks/bench_lockstep.py``);
 - ``--cpu CPUS`` (:class:`RealtimeSetup`): the node's own loop on CPUS, its middleware threads
   on the other CPUs;
 - ``--rt-priority N`` (:func:`set_rt_priority`): SCHED_FIFO for the process; refused together
@@ -25,6 +29,8 @@ import argparse
 import logging
 import os
 import struct
+import time
+from collections.abc import Callable
 
 from drillstring_common.errors import ParameterError
 
@@ -36,6 +42,43 @@ RT_PERIOD = "/proc/sys/kernel/sched_rt_period_us"
 CPU_DMA_LATENCY = "/dev/cpu_dma_latency"
 #: CPU numbers accepted by ``--cpu`` (Linux's largest NR_CPUS).
 MAX_CPUS = 8192
+#: ``--poll-us`` the rig gives its lockstep plant and controller (µs): longer than a step's
+#: round trip on the 2-vCPU VM (~0.2 ms), so each answer is taken without a wake-up.
+LOCKSTEP_POLL_US = 300
+
+
+def poll_seconds(args: argparse.Namespace) -> float:
+    """``--poll-us`` in seconds (0 for a node without the option).
+
+    Raises
+    ------
+    ParameterError
+        If it is not an integer >= 0.
+    """
+    poll_us = getattr(args, "poll_us", 0)
+    if isinstance(poll_us, bool) or not isinstance(poll_us, int) or poll_us < 0:
+        raise ParameterError(f"--poll-us {poll_us!r}: must be an integer number of µs >= 0")
+    return poll_us * 1e-6
+
+
+def poll_then_spin(spin_once: Callable[[float], int], timeout_s: float, poll_s: float,
+                   clock: Callable[[], float] = time.perf_counter) -> int:
+    """``spin_once(timeout_s)``, but taking messages without sleeping for the first
+    ``poll_s`` seconds (0: sleep at once).
+
+    Returns what ``spin_once`` returned: the callbacks run (0 when the timeout passed).
+    """
+    if poll_s <= 0 or timeout_s <= 0:
+        return spin_once(timeout_s)
+    start = clock()
+    end = start + min(poll_s, timeout_s)
+    while True:
+        ran = spin_once(0.0)
+        if ran:
+            return ran
+        now = clock()
+        if now >= end:
+            return spin_once(max(0.0, timeout_s - (now - start)))
 
 
 def set_rt_priority(priority: int, log: logging.Logger) -> bool:
@@ -206,6 +249,10 @@ def add_realtime_arguments(parser: argparse.ArgumentParser, *, busy_wait_help: s
     g.add_argument("--cpu", metavar="CPUS",
                    help="give the node's own loop these CPUs (e.g. 1 or 2-3) and its "
                    "middleware threads the others (when there are others)")
+    g.add_argument("--poll-us", type=int, default=0, metavar="US",
+                   help="before each blocking wait, keep taking messages for up to US µs "
+                   "(lockstep: the answer comes sooner than a sleeping CPU wakes up); "
+                   "0 = sleep at once (default)")
     if busy_wait_help is not None:
         g.add_argument("--busy-wait", action="store_true", help=busy_wait_help)
 
@@ -224,6 +271,8 @@ class RealtimeSetup:
         self.log = log
         self.cpus = check_cpus(parse_cpus(getattr(args, "cpu", None)))
         self.latency: CpuLatencyRequest | None = None
+        #: seconds to poll before each blocking wait (``--poll-us``)
+        self.poll_s = poll_seconds(args)
         if self.cpu_dma_latency is not None and self.cpu_dma_latency < 0:
             raise ParameterError(
                 f"--cpu-dma-latency {self.cpu_dma_latency}: must be an integer number of µs >= 0"

@@ -55,6 +55,11 @@ DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", D
 #: Lockstep peers (the launcher) ack sample t_k: header stamp = t_k, frame_id = peer name.
 #: Infrastructure of the lockstep clock, so not in :data:`ALL_TOPICS`.
 LOCKSTEP_ACK = TopicSpec("lockstep/ack", "std_msgs/msg/Header", DEFAULT)
+#: The lockstep plant holds at sample t_k: it has the command, and some peer's acks do not
+#: cover t_k yet (header stamp = t_k, frame_id = the plant's name). Latched, so a peer that
+#: matches late still hears it; a peer that acks ahead learns from it where the plant is
+#: without taking a message every step.
+LOCKSTEP_HOLD = TopicSpec("lockstep/hold", "std_msgs/msg/Header", LATCHED)
 
 #: What ``drillstring-sim`` writes: exactly what a recording of the live rig's plant holds.
 PLANT_OUTPUTS = (JOINT_STATES, TABLE_VELOCITY, BIT_VELOCITY, TABLE_TORQUE, WOB)

@@ -39,7 +39,7 @@ from drillstring_common.cli import Stopper, node_main, startup
 from drillstring_common.ros import topics
 from drillstring_common.ros.node_main import add_backend_argument, ros_node
 from drillstring_common.ros.parameters import LiveConfig, ParameterSpec
-from drillstring_common.ros.realtime import add_realtime_arguments
+from drillstring_common.ros.realtime import add_realtime_arguments, poll_seconds, poll_then_spin
 from drillstring_common.ros.ros_args import parse_ros_args
 from drillstring_common.ros.topics import CONTROLLER_NODE
 from drillstring_control import registry
@@ -168,12 +168,12 @@ class ControllerNode:
             self.pub_state.publish(self.msgs.Float64MultiArray(layout=self._layout,
                                                                data=out.as_array()))
 
-    def spin(self, stopper: Stopper, busy_wait: bool = False) -> None:
+    def spin(self, stopper: Stopper, busy_wait: bool = False, poll_s: float = 0.0) -> None:
         spin = self.transport.spin_once
         timeout = 0.0 if busy_wait else 0.5
         while not stopper.stopped:
             # a measurement waiting for its estimate: wake up to check the wait's end
-            spin(min(timeout, 0.01) if self.waiting else timeout)
+            poll_then_spin(spin, min(timeout, 0.01) if self.waiting else timeout, poll_s)
             if self.waiting:
                 spin(0.0)  # anything that arrived with the measurement, enable included
                 self._process()
@@ -224,7 +224,7 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
         cn = ControllerNode(cores[0], node, log, pairing)
         log.info("%s: %r, bit speed %s, backend %s", node.fully_qualified_name, ctrl, source,
                  node.transport.backend)
-        cn.spin(stopper, busy_wait=args.busy_wait)
+        cn.spin(stopper, busy_wait=args.busy_wait, poll_s=poll_seconds(args))
         log.info("stopped: %s", ", ".join(f"{k} {v}" for k, v in cn.core.counts.items()))
         if cn.pairing is not None and cn.pairing.stale:
             log.warning("%d measurement(s) used a stale estimate (none within %g s)",

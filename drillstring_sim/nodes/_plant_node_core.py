@@ -269,6 +269,9 @@ class NodePort(Protocol):
     def flush_logs(self) -> None:
         """Hand the core's queued log lines to the node's logger."""
 
+    def announce_hold(self, t_ns: int) -> None:
+        """Lockstep: say that the plant holds at sample ``t_ns`` for a peer's ack."""
+
 
 class LockstepGate:
     """Lockstep's answer rule: after sample k, one command and every peer's ack covering t_k.
@@ -317,17 +320,31 @@ class LockstepGate:
     def answered(self) -> bool:
         return self.commands >= 1 and len(self.acks) >= self.peers
 
+    @property
+    def held(self) -> bool:
+        """The command is in and only a peer's ack is missing: the plant holds for it."""
+        return self.t_ns is not None and self.commands >= 1 and len(self.acks) < self.peers
+
 
 def await_answer(gate: LockstepGate, port: NodePort, timeout_s: float,
                  now: Callable[[], float] = time.monotonic) -> bool:
-    """Spin until ``gate`` is answered (True), or the timeout or a stop (False)."""
+    """Spin until ``gate`` is answered (True), or the timeout or a stop (False).
+
+    Once the command is in and a peer's ack is still missing, the plant announces that it
+    holds (:meth:`NodePort.announce_hold`), once per sample: a peer that acks ahead hears
+    from the plant only at the samples where it is needed.
+    """
     deadline = now() + timeout_s
+    announced = False
     while not gate.answered:
         if port.stopped:
             return False
         remaining = deadline - now()
         if remaining <= 0:
             return False
+        if not announced and gate.held:
+            port.announce_hold(gate.t_ns)
+            announced = True
         port.spin(min(remaining, 0.5))
     # peers ack only after their WOB/enable writes were acknowledged by our reader: take what
     # is already here before moving on

@@ -3,11 +3,11 @@
 - :func:`controller_params` (and :func:`~drillstring_sim.plant_models.plant_params`): a
   scenario's controller and plant as ROS 2 parameters, written to one params file for both
   nodes;
-- :class:`EventSchedule`: the scenario's WOB steps and controller switch, due per sample;
-- :class:`LiveResult`: what the launcher receives, collected as a
-  :class:`~drillstring_sim.result.SimResult`.
+- :class:`EventSchedule`: the scenario's WOB steps and controller switch, due per sample.
 
-Lockstep timing: on ``joint_states(t_k)`` the launcher publishes the events due in
+(What the run produced is a :class:`~drillstring_sim.nodes._live_result.LiveResult`.)
+
+Lockstep timing: when the plant holds at t_k (``lockstep/hold``) the launcher publishes the events due in
 ``(t_k, t_k+1]``; the plant applies a WOB after integrating to ``t_k+1`` and the controller
 applies an enable before computing the command for ``t_k+1``, which is where the offline
 simulator applies a step that falls on the publish grid. (A step between grid points is
@@ -22,14 +22,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
-from drillstring_common.errors import NodeFailed
 from drillstring_common.ros.topics import CONTROLLER_NODE, DEFAULT_NAMESPACE, PLANT_NODE
-from drillstring_common.timebase import ns_to_s_array, s_to_ns
+from drillstring_common.timebase import s_to_ns
 from drillstring_control.registry import ControllerSpec
-from drillstring_sim.result import SLIP_NEG, SLIP_POS, STICK, SimResult
 from drillstring_sim.scenario import Scenario
 
 
@@ -137,74 +134,3 @@ class EventSchedule:
         t_e, p = self.events[self._next].t_ns, self.period_ns
         t_j = -(-(t_e - p) // p) * p  # the first multiple of the period >= t_e - period
         return max(int(t_k_ns), t_j - p)
-
-
-class LiveResult:
-    """Samples and commands as the launcher receives them, as a :class:`SimResult`.
-
-    ``table_torque[k]`` is the k-th command received (the command computed from sample k
-    in lockstep), ``wob[k]`` the WOB the launcher had put in force by sample k.
-    """
-
-    def __init__(self, initial_wob: float) -> None:
-        self.t_ns: list[int] = []
-        self.position: list[list[float]] = []
-        self.velocity: list[list[float]] = []
-        self.effort: list[list[float]] = []
-        self.commands: list[float] = []
-        self.wob: list[float] = []
-        self.names: tuple[str, ...] = ()
-        self._wob = initial_wob
-
-    def on_sample(self, t_ns: int, names, position, velocity, effort) -> None:
-        self.names = tuple(names)
-        self.t_ns.append(int(t_ns))
-        self.position.append(list(position))
-        self.velocity.append(list(velocity))
-        self.effort.append(list(effort))
-        self.wob.append(self._wob)
-
-    def wob_from_next_sample(self, wob: float) -> None:
-        self._wob = float(wob)
-
-    def on_command(self, u: float) -> None:
-        self.commands.append(float(u))
-
-    def __len__(self) -> int:
-        return len(self.t_ns)
-
-    def result(self, *, vd: float | None = None, meta: dict | None = None) -> SimResult:
-        """The collected run; samples without a command show the drive torque."""
-        n = len(self.t_ns)
-        if n == 0:
-            raise NodeFailed("no joint_states received")
-        eff = np.asarray(self.effort, dtype=float)
-        cmd = eff[:, 0].copy()
-        m = min(n, len(self.commands))
-        cmd[:m] = self.commands[:m]
-        vel = np.asarray(self.velocity, dtype=float)
-        mode = np.full(n, SLIP_POS, dtype=np.int8)
-        mode[vel[:, -1] < 0] = SLIP_NEG
-        mode[vel[:, -1] == 0] = STICK
-        return SimResult(
-            t=ns_to_s_array(np.asarray(self.t_ns, dtype=np.int64)),
-            position=np.asarray(self.position, dtype=float),
-            velocity=vel,
-            table_torque=cmd,
-            bit_torque=eff[:, -1].copy(),
-            wob=np.asarray(self.wob, dtype=float),
-            mode=mode,
-            disk_names=self.names,
-            vd=vd,
-            meta=dict(meta or {}),
-            drive_torque=eff[:, 0].copy(),
-        )
-
-    def save_npz(self, path: str | Path) -> None:
-        """Raw arrays (``t_ns``, ``position``, ``velocity``, ``effort``, ``commands``, ``wob``)."""
-        np.savez(path, t_ns=np.asarray(self.t_ns, dtype=np.int64),
-                 position=np.asarray(self.position, dtype=float),
-                 velocity=np.asarray(self.velocity, dtype=float),
-                 effort=np.asarray(self.effort, dtype=float),
-                 commands=np.asarray(self.commands, dtype=float),
-                 wob=np.asarray(self.wob, dtype=float))

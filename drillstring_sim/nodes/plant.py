@@ -10,7 +10,9 @@ publish period, stamped at exact multiples of the period in node time (0 at star
 Time modes: ``wall`` (real time, physics step deadlines, overruns counted), ``sim`` (rate x
 real time, publishes ``/clock``), ``lockstep`` (after sample k the plant waits for the
 command computed from it and for ``--lockstep-peers`` acks on ``lockstep/ack``, then
-advances; deterministic).
+advances; deterministic). A peer's ack stamped t_h covers every sample up to t_h; when the
+plant has the command but still lacks an ack, it says so once on ``lockstep/hold`` (latched),
+so a peer that acks ahead need not read every sample.
 
 Parameters come from ``--ros-args --params-file FILE -p name:=value`` (node key
 ``drillstring_plant``); ``-r __ns:=/ns`` and ``-r __node:=name`` rename. ``string_model``
@@ -27,6 +29,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from drillstring_common.cli import Stopper, node_main, startup
@@ -36,12 +39,13 @@ from drillstring_common.ros.clock import TIME_MODES, check_rate
 from drillstring_common.ros.latency import LatencyHistogram
 from drillstring_common.ros.node_main import add_backend_argument, ros_node
 from drillstring_common.ros.parameters import LiveConfig
-from drillstring_common.ros.realtime import add_realtime_arguments
+from drillstring_common.ros.realtime import add_realtime_arguments, poll_seconds, poll_then_spin
 from drillstring_common.ros.ros_args import parse_ros_args
 from drillstring_common.ros.topics import PLANT_NODE
 from drillstring_common.timebase import s_to_ns
 from drillstring_sim.joint_states import joint_state
 from drillstring_sim.nodes._diagnostics import diagnostic_array
+from drillstring_sim.nodes._live_result import LiveResult
 from drillstring_sim.nodes._plant_node_core import (
     LockstepGate,
     PlantNodeCore,
@@ -83,6 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_backend_argument(p)
     p.add_argument("--stats", metavar="FILE.json",
                    help="write counters, step lateness and command latencies here at exit")
+    p.add_argument("--save-result", metavar="FILE.npz",
+                   help="at exit, write every sample published and every command taken "
+                   "(t_ns, position, velocity, effort, commands, wob, stepping_s) as arrays; "
+                   "the lockstep rig's result")
     add_realtime_arguments(p, busy_wait_help=(
         "wall/sim: between steps, poll for messages until the next deadline instead of "
         "sleeping, so no OS timer wake-up sits on the deadline path (costs a whole CPU)"))
@@ -101,6 +109,7 @@ class PlantNode:
         self.transport = node.transport
         self.lockstep = args.time_mode == "lockstep"
         self.peers = args.lockstep_peers
+        self.poll_s = poll_seconds(args)
         self.names = core.plant.joint_names
         pub = node.create_publisher
         self.pub_js = pub(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
@@ -122,10 +131,15 @@ class PlantNode:
                                                          self._on_wob)
         self.sub_tq = sub(topics.TABLE_TORQUE.name, topics.TABLE_TORQUE.type_name,
                           topics.TABLE_TORQUE.qos, self._on_torque)
-        self.sub_ack = None
+        self.sub_ack = self.pub_hold = None
         if self.lockstep and self.peers > 0:
             self.sub_ack = sub(topics.LOCKSTEP_ACK.name, topics.LOCKSTEP_ACK.type_name,
                                topics.LOCKSTEP_ACK.qos, self._on_ack)
+            self.pub_hold = pub(topics.LOCKSTEP_HOLD.name, topics.LOCKSTEP_HOLD.type_name,
+                                topics.LOCKSTEP_HOLD.qos)
+        self.holds = 0  # lockstep: samples at which the plant held for a peer's ack
+        #: what was published and taken (``--save-result``)
+        self.record = LiveResult(core.plant.wob) if args.save_result else None
         self.gate = LockstepGate(self.peers)
         self.awaiting: float | None = None  # perf_counter when the unanswered sample went out
         #: joint_states k written -> the command computed from it received, µs
@@ -142,7 +156,8 @@ class PlantNode:
             self.latency.record((time.perf_counter() - self.awaiting) * 1e6)
             self.awaiting = None
         self.gate.on_command()
-        self.core.on_torque(msg.data)
+        if self.core.on_torque(msg.data) and self.record is not None:
+            self.record.on_command(msg.data)
 
     def _on_wob(self, msg: Any) -> None:
         self.core.on_wob(msg.data)
@@ -164,6 +179,9 @@ class PlantNode:
             self.pub_clock.publish(m.Clock(clock=m.stamp_from_ns(t_ns)))
         self.awaiting = time.perf_counter()
         self.pub_js.publish(joint_state(t_ns, self.names, s.position, s.velocity, s.effort))
+        if self.record is not None:
+            self.record.on_sample(t_ns, self.names, s.position, s.velocity, s.effort,
+                                  wall_s=time.monotonic(), wob=s.wob)
         self.pub_tv.publish(m.Float64(data=float(s.velocity[0])))
         self.pub_bv.publish(m.Float64(data=float(s.velocity[-1])))
         if t_ns >= self._next_diag:
@@ -214,7 +232,13 @@ class PlantNode:
         return self.stopper.stopped
 
     def spin(self, timeout_s: float) -> None:
-        self.transport.spin_once(timeout_s)
+        poll_then_spin(self.transport.spin_once, timeout_s, self.poll_s)
+
+    def announce_hold(self, t_ns: int) -> None:
+        self.holds += 1
+        if self.pub_hold is not None:
+            self.pub_hold.publish(self.msgs.Header(stamp=self.msgs.stamp_from_ns(t_ns),
+                                                   frame_id=self.node.name))
 
     def wait_until(self, deadline: float) -> None:
         if not self.args.busy_wait:
@@ -247,6 +271,7 @@ class PlantNode:
             "busy_wait": bool(self.args.busy_wait),
             "t_end": self.core.t_ns / 1e9,
             **self.core.counts,
+            "lockstep_holds": self.holds,
             **self.latency.summary("latency"),
             **self.lateness.summary("step_lateness"),
             "dropped_samples": self.sub_tq.invalid_count + self.sub_wob.invalid_count,
@@ -283,6 +308,10 @@ def _check_args(args: argparse.Namespace, cfg: PlantSettings) -> PlantSettings:
         raise StartupError(f"--lockstep-timeout {args.lockstep_timeout!r}: must be > 0")
     if not args.diagnostics_period > 0:
         raise StartupError(f"--diagnostics-period {args.diagnostics_period!r}: must be > 0")
+    for out in (args.save_result, args.stats):
+        if out and not Path(out).resolve().parent.is_dir():
+            raise StartupError(f"cannot write {out!r}: directory "
+                               f"{str(Path(out).resolve().parent)!r} does not exist")
     return cfg
 
 
@@ -314,6 +343,8 @@ def _body(argv: Sequence[str], stopper: Stopper) -> int:
                  ", ".join(plant.names), cfg.physics_step, cfg.publish_period,
                  node.transport.backend)
         plant.run()
+        if plant.record is not None:
+            plant.record.save_npz(args.save_result)
         if args.stats:
             with open(args.stats, "w", encoding="utf-8") as f:
                 json.dump(plant.stats(), f, indent=2)

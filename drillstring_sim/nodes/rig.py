@@ -7,17 +7,21 @@ scenario's parameters in one generated params file, plays the scenario's WOB sch
 plant reaches the scenario's end. Exit status 0 if every node succeeded, 1 otherwise, 2 for
 a bad scenario or arguments.
 
-On a terminal (and without ``-q``) a progress bar shows the sim time of the last sample the
-launcher received, its speed against real time and the time left. Ctrl-C or SIGTERM stops
+On a terminal (and without ``-q``) a progress bar shows the sim time the launcher last heard
+of (a sample; in lockstep the plant's ``/diagnostics``, once a node second), its speed against real time and the time left. Ctrl-C or SIGTERM stops
 every node (the recorder closes its bag, which keeps what was recorded), says "interrupted"
 and what the bag holds, and exits 0 when every node stopped cleanly (the nodes' row of the
 exit-status table in ``drillstring_common.cli``).
 
-In lockstep (the default) the launcher is a lockstep peer of the plant: on
-``joint_states(t_k)`` it publishes the events due at t_k+1 (a controller switch only once
-the command for t_k has been seen, so it cannot reach that command), waits until their
+In lockstep (the default) the launcher is a lockstep peer of the plant that reads no sample:
+when the plant holds at t_k for its ack (``lockstep/hold``: the first sample, and the one
+before each event's; the plant holds only once it has the command for t_k, so a controller
+switch cannot reach that command) it publishes the events due at t_k+1, waits until their
 readers have them, then acks on ``lockstep/ack`` every sample up to the one before the next
-event's (so between events the plant waits for the controller alone). The run then reproduces
+event's. Between events the plant waits for the controller alone, and each step is one round
+trip between two processes; the plant and the controller poll for their answer for up to
+``--poll-us`` before they sleep. The plant records the run (``drillstring-plant
+--save-result``) for the launcher's summary, figure and ``--save-result``. The run reproduces
 ``drillstring-sim`` in sampled mode with the publish period as control period, number for
 number.
 
@@ -48,21 +52,18 @@ from pathlib import Path
 from typing import Any
 
 from drillstring_common.cli import EXIT_FAILED, Stopper, run_node, startup
-from drillstring_common.errors import StartupError
+from drillstring_common.errors import NodeFailed, StartupError
 from drillstring_common.progress import progress
 from drillstring_common.ros import topics
 from drillstring_common.ros.clock import TIME_MODES, check_rate
 from drillstring_common.ros.node_main import add_backend_argument, ros_node
 from drillstring_common.ros.qos import lossless
+from drillstring_common.ros.realtime import LOCKSTEP_POLL_US, poll_seconds
 from drillstring_common.ros.ros_args import RosArgs, parse_ros_args
 from drillstring_common.timebase import ns_to_s, s_to_ns
 from drillstring_control import registry
-from drillstring_sim.nodes._rig_core import (
-    EventSchedule,
-    LiveResult,
-    controller_params,
-    write_params_file,
-)
+from drillstring_sim.nodes._live_result import LiveResult
+from drillstring_sim.nodes._rig_core import EventSchedule, controller_params, write_params_file
 from drillstring_sim.nodes._rig_procs import Procs
 from drillstring_sim.plant_models import plant_params
 from drillstring_sim.scenario import Scenario, load_scenario
@@ -73,10 +74,6 @@ NODE = "drillstring_rig"
 DEFAULT_SCENARIO = "fig3_pd"
 #: Longest wait for the readers of a scenario event (s).
 EVENT_ACK_TIMEOUT_S = 5.0
-#: Lockstep, between events: the launcher takes what its KEEP_ALL readers queued this often
-#: (s) instead of waking on every message (two a step), leaving the CPU to plant and
-#: controller. The plant waits at most this long for an event's ack.
-BATCH_POLL_S = 0.005
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -97,6 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save-result", metavar="FILE.npz",
                    help="save what the launcher received (samples, commands) as arrays")
     p.add_argument("--startup-timeout", type=float, default=30.0, metavar="S")
+    p.add_argument("--poll-us", type=int, default=LOCKSTEP_POLL_US, metavar="US",
+                   help="lockstep: the plant and the controller take their next message "
+                   "without sleeping for up to US µs before they block (default "
+                   f"{LOCKSTEP_POLL_US}; 0 = block at once)")
     p.add_argument("--plant-args", default="", metavar="'ARGS'",
                    help="more options for drillstring-plant, one string (e.g. '--busy-wait "
                    "--cpu 1' in wall mode)")
@@ -135,6 +136,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
     if args.physics_step is not None:
         sc = replace(sc, plant=replace(sc.plant, physics_step=args.physics_step))
     check_rate(args.rate)
+    poll_seconds(args)
     period_ns = s_to_ns(sc.plant.publish_period)
     if s_to_ns(sc.duration) % period_ns:
         raise StartupError(f"duration = {sc.duration!r} s: must be a whole number of publish "
@@ -154,7 +156,17 @@ def _scenario(args: argparse.Namespace) -> Scenario:
 
 
 class Launcher:
-    """The launcher's node: plays events, acks lockstep samples, collects what it receives."""
+    """The launcher's node: plays events, acks lockstep holds, follows the run.
+
+    Lockstep: it reads no sample. The plant announces on ``lockstep/hold`` the samples at
+    which it waits for our ack (the first, and the one before each event's); on each the
+    launcher plays the events due, waits until their readers have them and acks ahead to
+    the sample before the next event's. The plant's own record (``--save-result``) is the
+    run's result, and ``/diagnostics`` (once a node second) moves the progress bar.
+
+    Paced modes: it takes ``joint_states`` and ``table_torque``, plays the events due on
+    each sample and collects the run itself (:attr:`live`).
+    """
 
     def __init__(self, sc: Scenario, node: Any, lockstep: bool, log: logging.Logger) -> None:
         from drillstring_common.ros import msgs
@@ -163,9 +175,9 @@ class Launcher:
         self.schedule = EventSchedule(sc, s_to_ns(sc.plant.publish_period))
         self.end_ns = s_to_ns(sc.duration)
         self.horizon_ns = -1  # the latest sample our last ack covers
-        self.wall_first = self.wall_last = 0.0  # monotonic s: first and last sample received
+        self.t_ns = -1  # the latest node time heard of (the progress bar's)
         self.live = LiveResult(self.schedule.initial_wob)
-        pub = node.create_publisher
+        pub, sub = node.create_publisher, node.create_subscription
         self.pub_wob = pub(topics.WOB.name, topics.WOB.type_name, topics.WOB.qos)
         self.pub_enable = pub(topics.CONTROLLER_ENABLE.name, topics.CONTROLLER_ENABLE.type_name,
                               topics.CONTROLLER_ENABLE.qos)
@@ -173,46 +185,43 @@ class Launcher:
         if lockstep:
             self.pub_ack = pub(topics.LOCKSTEP_ACK.name, topics.LOCKSTEP_ACK.type_name,
                                topics.LOCKSTEP_ACK.qos)
-        # KEEP_ALL: between events the plant does not wait for us, so we queue, not lose
-        node.create_subscription(topics.TABLE_TORQUE.name, topics.TABLE_TORQUE.type_name,
-                                 lossless(topics.TABLE_TORQUE.qos),
-                                 lambda m: self.live.on_command(m.data))
-        node.create_subscription(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
-                                 lossless(topics.JOINT_STATES.qos), self._on_joint_states)
+            sub(topics.LOCKSTEP_HOLD.name, topics.LOCKSTEP_HOLD.type_name,
+                topics.LOCKSTEP_HOLD.qos, self._on_hold)
+            sub(topics.DIAGNOSTICS.name, topics.DIAGNOSTICS.type_name, topics.DIAGNOSTICS.qos,
+                lambda m: self._heard(self.msgs.to_nanoseconds(m.header.stamp)))
+        else:
+            # KEEP_ALL: a paced plant does not wait for us, so we queue, not lose
+            sub(topics.TABLE_TORQUE.name, topics.TABLE_TORQUE.type_name,
+                lossless(topics.TABLE_TORQUE.qos), lambda m: self.live.on_command(m.data))
+            sub(topics.JOINT_STATES.name, topics.JOINT_STATES.type_name,
+                lossless(topics.JOINT_STATES.qos), self._on_joint_states)
         self.first_ack = True
         self.unacked_events = 0
-        self.pending: list[tuple[Any, int, list]] = []
+        self.pending: list[tuple[int, list]] = []
         # the WOB in force from the start is the schedule's first value: latched, so the plant
         # (which starts with it as a parameter) and a recording both hold it
         self.pub_wob.publish(msgs.Float64(data=float(self.schedule.initial_wob)))
 
+    def _heard(self, t_ns: int) -> None:
+        self.t_ns = max(self.t_ns, int(t_ns))
+
     def _on_joint_states(self, js: Any) -> None:
         t_ns = self.msgs.to_nanoseconds(js.header.stamp)
-        k = len(self.live)
-        self.wall_last = time.monotonic()
-        if not k:
-            self.wall_first = self.wall_last
-        self.live.on_sample(t_ns, js.name, js.position, js.velocity, js.effort)
-        events = self.schedule.due(t_ns)
-        if events or not self.lockstep or t_ns > self.horizon_ns:
-            self.pending.append((t_ns, k, events))
+        self._heard(t_ns)
+        self.live.on_sample(t_ns, js.name, js.position, js.velocity, js.effort,
+                            wall_s=time.monotonic())
+        self.pending.append((t_ns, self.schedule.due(t_ns)))
 
-    @property
-    def waits_for_nothing(self) -> bool:
-        """Lockstep with no sample to answer: the plant runs on our last ack for now."""
-        return self.lockstep and not self.pending
+    def _on_hold(self, h: Any) -> None:
+        t_ns = self.msgs.to_nanoseconds(h.stamp)
+        if t_ns > self.horizon_ns:  # (a latched hold we answered already is old news)
+            self._heard(t_ns)
+            self.pending.append((t_ns, self.schedule.due(t_ns)))
 
     def service(self) -> None:
-        """Play the events of the samples received, and ack them (lockstep), in order."""
+        """Play the events of the samples heard of, and ack them (lockstep), in order."""
         while self.pending:
-            t_ns, k, events = self.pending[0]
-            # An enable published while the controller is still computing the command for
-            # sample k could be applied to that command: wait until it has been answered.
-            if (self.lockstep and len(self.live.commands) < k + 1
-                    and any(ev.kind == "enable" for ev in events)):
-                return
-            self.pending.pop(0)
-            self._play(t_ns, events)
+            self._play(*self.pending.pop(0))
 
     def _play(self, t_ns: int, events: list) -> None:
         for ev in events:
@@ -225,7 +234,8 @@ class Launcher:
                 self.log.info("t = %.3f s: controller enabled", ev.t_ns / 1e9)
         if self.pub_ack is None:
             return
-        # the plant and controller must hold the events before the next sample exists
+        # the plant and controller must hold the events before the next sample exists (the
+        # plant holds only once it has the command for t_k: an enable cannot reach that one)
         for kind in sorted({ev.kind for ev in events}):
             pub = self.pub_wob if kind == "wob" else self.pub_enable
             if not pub.wait_for_acks(EVENT_ACK_TIMEOUT_S):
@@ -259,8 +269,13 @@ def _observer_cmd(args: argparse.Namespace, sc: Scenario, params: Path) -> list[
 
 
 def _node_cmds(args: argparse.Namespace, sc: Scenario, params: Path, recorder: bool,
-               observer: bool = False) -> tuple[list[str], list[str]]:
+               observer: bool = False, plant_result: Path | None = None,
+               ) -> tuple[list[str], list[str]]:
+    """The controller's and the plant's command lines; in lockstep the plant writes the run's
+    result to ``plant_result``."""
     common = ["--backend", args.backend]
+    if args.time_mode == "lockstep":  # each answer comes within a round trip: poll for it
+        common += ["--poll-us", str(args.poll_us)]
     ros = ["--ros-args", "--params-file", str(params), "-r", f"__ns:={args.namespace}"]
     # sim mode: the controller's clock follows the paced /clock. Lockstep: wall time, as the
     # plant's own (the law reads only the measurement stamps, and a /clock reader would take
@@ -272,12 +287,14 @@ def _node_cmds(args: argparse.Namespace, sc: Scenario, params: Path, recorder: b
             if args.time_mode == "lockstep" and wants_observer(sc) else [])
     controller = [sys.executable, "-m", "drillstring_control.nodes.controller", *common, *wait,
                   *_node_args("--controller-args", args.controller_args), *ros, *sim_time]
+    lockstep = args.time_mode == "lockstep"
     plant = [sys.executable, "-m", "drillstring_sim.nodes.plant", *common,
              "--time-mode", args.time_mode, "--rate", repr(args.rate),
              "--duration", repr(sc.duration),
-             "--lockstep-peers", "1" if args.time_mode == "lockstep" else "0",
-             # controller + launcher (+ recorder, + observer)
-             "--wait-subscribers", str(2 + int(recorder) + int(observer)),
+             "--lockstep-peers", "1" if lockstep else "0",
+             *(["--save-result", str(plant_result)] if lockstep and plant_result else []),
+             # controller (+ the launcher in the paced modes, + recorder, + observer)
+             "--wait-subscribers", str(1 + int(not lockstep) + int(recorder) + int(observer)),
              "--wait-timeout", repr(args.startup_timeout),
              *_node_args("--plant-args", args.plant_args), *ros]
     return controller, plant
@@ -310,7 +327,10 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
         if args.output:
             recording = procs.start_recorder(args.output, args.namespace, args.startup_timeout)
         observer = wants_observer(sc, args.observer)
-        controller_cmd, plant_cmd = _node_cmds(args, sc, params, recording, observer)
+        lockstep = args.time_mode == "lockstep"
+        plant_result = Path(tmp.name) / "plant_result.npz"
+        controller_cmd, plant_cmd = _node_cmds(args, sc, params, recording, observer,
+                                               plant_result)
         if not stopper.stopped:  # (stopped while the recorder started: start no more)
             for view in ("foxglove", "console"):
                 if getattr(args, view):  # live views: beside the nodes, not lockstep peers
@@ -325,51 +345,61 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
                      sc.duration, args.time_mode,
                      f" x{args.rate:g}" if args.time_mode == "sim" else "",
                      sc.plant.physics_step, sc.plant.publish_period)
-        live = launcher.live
         while not stopper.stopped and procs.running("plant"):
-            if launcher.waits_for_nothing:
-                time.sleep(BATCH_POLL_S)
-                transport.spin_once(0.0)
-            else:
-                transport.spin_once(0.2)
+            transport.spin_once(0.2)
             launcher.service()
-            if live.t_ns:  # where the run is: the last sample the plant sent us
-                bar.update_to(ns_to_s(live.t_ns[-1]))
+            if launcher.t_ns >= 0:  # where the run is: the latest node time heard of
+                bar.update_to(ns_to_s(launcher.t_ns))
             if procs.failed_early(exclude="plant"):
                 break
         while transport.spin_once(0.1):  # what is still queued, the last command included
             launcher.service()
         bar.close()
         ok = procs.stop_all()
+        live = launcher.live
+        if lockstep:  # the plant's record of the run (written as it stopped)
+            live = _plant_record(plant_result, log, started=procs.started("plant"))
     finally:
         bar.close()
         procs.kill_all()
         tmp.cleanup()
-    n = len(launcher.live)
+    n = len(live)
     expected = s_to_ns(sc.duration) // s_to_ns(sc.plant.publish_period) + 1
-    # the stepping rate: from the first sample received to the last (process start-up and
-    # discovery are in the "in all" figure)
-    steps, t_run = n - 1, launcher.wall_last - launcher.wall_first
+    # the stepping rate: from the first sample to the last (lockstep: as the plant sent them;
+    # otherwise as the launcher received them); process start-up and discovery are in the
+    # "in all" figure
+    steps, t_run = n - 1, live.stepping_s
     log.info("%d of %d samples; stepping %.2f s (%.0f steps/s, first sample to last), %.1f s "
              "in all", n, expected, t_run, steps / t_run if n > 1 and t_run > 0 else 0.0,
              time.monotonic() - t_start)
     if stopper.stopped:
         log.info("interrupted%s at t = %.2f s: %s%s", f" by {stopper.signal}" if stopper.signal
-                 else "", ns_to_s(launcher.live.t_ns[-1]) if n else 0.0,
+                 else "", ns_to_s(live.t_ns[-1]) if n else 0.0,
                  "every node stopped" if ok else "not every node stopped cleanly",
                  f"; {_bag_holds(args.output, args.namespace)}" if recording else "")
         return 0 if ok else EXIT_FAILED
     if n != expected:
-        if args.time_mode == "lockstep":  # every sample waits for our ack: none can be lost
-            log.error("received %d samples, expected %d", n, expected)
+        if lockstep:  # the plant's own record: every sample it published
+            log.error("the plant published %d samples, expected %d", n, expected)
             ok = False
         else:  # a paced plant does not wait for a slow launcher
             log.warning("received %d of %d samples (the launcher fell behind the plant)", n,
                         expected)
     if args.save_result and n:
-        launcher.live.save_npz(args.save_result)
-    _report(args, sc, launcher.live, recording and ok, log)
+        live.save_npz(args.save_result)
+    _report(args, sc, live, recording and ok, log)
     return 0 if ok else EXIT_FAILED
+
+
+def _plant_record(path: Path, log: logging.Logger, started: bool) -> LiveResult:
+    """The lockstep plant's record of the run; empty (and said so, if the plant ran) when it
+    wrote none."""
+    try:
+        return LiveResult.load_npz(path)
+    except (OSError, ValueError, NodeFailed) as e:
+        if started:
+            log.warning("no record of the run from the plant (%s)", e)
+        return LiveResult(0.0)
 
 
 def _bag_holds(path: str, namespace: str) -> str:

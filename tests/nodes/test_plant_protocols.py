@@ -49,6 +49,7 @@ class ScriptedPort:
         self.samples = []
         self.waits: list[float] = []
         self.logs: list[tuple[int, str]] = []
+        self.holds: list[int] = []
         self._pending = False
 
     @property
@@ -81,6 +82,10 @@ class ScriptedPort:
     def flush_logs(self) -> None:
         self.logs += self.core.drain_logs()
 
+    def announce_hold(self, t_ns: int) -> None:
+        assert self.gate.commands >= 1, "held before the command was in"
+        self.holds.append(t_ns)
+
 
 def test_gate_needs_one_command_and_every_peer_ack_covering_this_sample():
     g = LockstepGate(2)
@@ -111,6 +116,30 @@ def test_an_ack_ahead_covers_every_sample_up_to_its_stamp():
     assert not g.answered
     g.on_ack(40, "launcher")
     assert g.answered
+
+
+def test_the_plant_announces_a_hold_once_per_sample_and_only_where_an_ack_is_missing():
+    core = PlantNodeCore(preset("fig3_pd").plant)
+    gate, clock = LockstepGate(1), FakeClock()
+    p = core.period_ns
+    horizons = {0: 4 * p, 5 * p: 5 * p, 6 * p: 20 * p}  # a launcher acking ahead on holds
+
+    class AheadPeer(ScriptedPort):
+        def spin(self, timeout_s: float) -> None:
+            if self._pending:  # the controller's answer first, the peer's ack not with it
+                self._pending = False
+                self.gate.on_command()
+                return
+            if self.holds and self.holds[-1] == self.published[-1]:
+                self.gate.on_ack(horizons[self.holds[-1]], "launcher")
+                self.gate.on_ack(horizons[self.holds[-1]], "launcher")  # twice is once
+                return
+            self.clock.t += timeout_s
+
+    port = AheadPeer(core, gate, clock)
+    run_lockstep(core, gate, port, end_k=10, timeout_s=1.0, now=clock)
+    assert port.holds == [0, 5 * p, 6 * p]  # never at the samples the acks covered
+    assert core.counts["missed_commands"] == 0 and clock.t == 100.0
 
 
 @pytest.mark.parametrize("peers", [-1, 1.5, True, "2"])

@@ -23,6 +23,8 @@ from drillstring_common.ros.realtime import (
     check_busy_wait_priority,
     check_cpus,
     parse_cpus,
+    poll_seconds,
+    poll_then_spin,
     rt_throttling,
 )
 
@@ -134,6 +136,80 @@ def test_a_spinning_fifo_loop_is_refused_where_the_kernel_throttles_it():
     check_busy_wait_priority(True, 50, None)  # unthrottled kernel: allowed
     check_busy_wait_priority(True, 0, (950000, 1000000))
     check_busy_wait_priority(False, 50, (950000, 1000000))
+
+
+# --- polling before a blocking wait ------------------------------------------------------------
+
+
+class ScriptedSpin:
+    """spin_once on a fake clock: a message arrives at ``arrives`` s; a blocking spin sleeps
+    until it (or its timeout)."""
+
+    def __init__(self, arrives: float, poll_cost: float = 10e-6) -> None:
+        self.t, self.arrives, self.poll_cost = 0.0, arrives, poll_cost
+        self.calls: list[float] = []
+
+    def clock(self) -> float:
+        return self.t
+
+    def __call__(self, timeout_s: float) -> int:
+        self.calls.append(timeout_s)
+        if timeout_s == 0.0:
+            self.t += self.poll_cost
+            return int(self.t >= self.arrives)
+        self.t = min(max(self.t, self.arrives), self.t + timeout_s)
+        return int(self.t >= self.arrives)
+
+
+def test_an_answer_within_the_poll_is_taken_without_sleeping():
+    spin = ScriptedSpin(arrives=95e-6)
+    assert poll_then_spin(spin, 0.5, 300e-6, clock=spin.clock) == 1
+    assert set(spin.calls) == {0.0} and len(spin.calls) == 10  # 10 polls of 10 µs
+
+
+def test_a_late_answer_is_waited_for_in_the_rest_of_the_timeout():
+    spin = ScriptedSpin(arrives=0.2)
+    assert poll_then_spin(spin, 0.5, 300e-6, clock=spin.clock) == 1
+    assert spin.calls[-1] == pytest.approx(0.5 - 300e-6)  # one blocking wait, the remainder
+    assert set(spin.calls[:-1]) == {0.0}
+    spin = ScriptedSpin(arrives=9.0)  # never within the timeout: 0, after the whole timeout
+    assert poll_then_spin(spin, 0.5, 300e-6, clock=spin.clock) == 0
+    assert spin.t == pytest.approx(0.5)
+
+
+def test_no_poll_or_no_timeout_is_one_plain_spin():
+    for timeout, poll in ((0.5, 0.0), (0.0, 300e-6)):
+        spin = ScriptedSpin(arrives=1.0)
+        poll_then_spin(spin, timeout, poll, clock=spin.clock)
+        assert spin.calls == [timeout]
+
+
+def test_poll_option_in_seconds_and_bad_values_named():
+    class Args:
+        poll_us = 300
+
+    assert poll_seconds(Args()) == pytest.approx(300e-6)
+    assert poll_seconds(object()) == 0.0  # a node without the option
+    for bad in (-1, 1.5, True):
+        Args.poll_us = bad
+        with pytest.raises(ParameterError, match=f"--poll-us {bad!r}: must be an integer"):
+            poll_seconds(Args())
+
+
+def test_the_rig_polls_in_lockstep_only_and_leaves_the_samples_to_the_plant(tmp_path):
+    from drillstring_sim.nodes import rig
+    from drillstring_sim.scenario import load_scenario
+
+    sc = load_scenario("fig3_pd")
+    for mode, poll, waits in (("lockstep", True, "1"), ("wall", False, "2")):
+        args = rig.build_parser().parse_args(["--time-mode", mode, "--poll-us", "250"])
+        ctl, plant = rig._node_cmds(args, sc, tmp_path / "p.yaml", False,
+                                    plant_result=tmp_path / "r.npz")
+        for cmd in (ctl, plant):
+            assert (cmd[cmd.index("--poll-us") + 1] == "250") if poll else "--poll-us" not in cmd
+        # lockstep: the launcher reads no joint_states, the plant records the run
+        assert plant[plant.index("--wait-subscribers") + 1] == waits
+        assert ("--save-result" in plant) == poll
 
 
 # --- the plant busy-waiting against a live controller ------------------------------------------

@@ -8,16 +8,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from drillstring_common.errors import NodeFailed
 from drillstring_common.ros.params_file import load_params
 from drillstring_common.ros.topics import CONTROLLER_FQN, PLANT_FQN
 from drillstring_control import ConstantTorque, PDController, PDGains, registry
 from drillstring_control.registry import ControllerSpec
-from drillstring_sim.nodes._rig_core import (
-    EventSchedule,
-    LiveResult,
-    controller_params,
-    write_params_file,
-)
+from drillstring_sim.nodes._live_result import LiveResult
+from drillstring_sim.nodes._rig_core import EventSchedule, controller_params, write_params_file
 from drillstring_sim.plant_config import PlantConfig, plant_config_from_params, plant_params
 from drillstring_sim.scenario import Scenario, node_values, preset
 
@@ -103,13 +100,46 @@ def test_constant_controller_has_no_switch():
 def test_live_result_holds_commands_and_wob():
     live = LiveResult(30e3)
     names = ("t", "b")
-    live.on_sample(0, names, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+    live.on_sample(0, names, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], wall_s=5.0)
     live.on_command(3450.0)
     live.wob_from_next_sample(20e3)
-    live.on_sample(10 * MS, names, [0.1, 0.0], [1.0, -0.5], [3450.0, -7.0])
+    live.on_sample(10 * MS, names, [0.1, 0.0], [1.0, -0.5], [3450.0, -7.0], wall_s=5.25)
+    assert live.stepping_s == 0.25
     r = live.result(vd=6.0)
     assert list(r.t) == [0.0, 0.01] and list(r.wob) == [30e3, 20e3]
     assert list(r.table_torque) == [3450.0, 3450.0]  # no command yet for the last: the drive's
     assert list(r.drive_torque) == [0.0, 3450.0] and list(r.bit_torque) == [0.0, -7.0]
     assert list(r.mode) == [0, -1] and r.vd == 6.0 and r.disk_names == names
     assert np.array_equal(r.position, [[0.0, 0.0], [0.1, 0.0]])
+
+
+def test_live_result_file_round_trips_whole_and_is_written_atomically(tmp_path):
+    live = LiveResult(30e3)
+    names = ("table", "pipe", "bit")
+    for k in range(5):  # the plant's way: the WOB in force at each sample, given
+        live.on_sample(k * 10 * MS, names, [0.1 * k] * 3, [1.0 + k, 2.0, -0.5 * k],
+                       [3450.0, 0.0, -7.0 * k], wall_s=100.0 + 0.001 * k,
+                       wob=30e3 if k < 3 else 20e3)
+        live.on_command(3450.0 + k)
+    path = tmp_path / "run.npz"
+    live.save_npz(path)
+    assert [p.name for p in tmp_path.iterdir()] == ["run.npz"]  # no temporary left beside
+    back = LiveResult.load_npz(path)
+    assert back.names == names and back.t_ns == live.t_ns and back.wob == live.wob
+    assert back.commands == live.commands
+    assert back.stepping_s == pytest.approx(0.004)
+    for a in ("position", "velocity", "effort"):
+        np.testing.assert_array_equal(getattr(back, a), getattr(live, a))
+    a, b = live.result(), back.result()
+    np.testing.assert_array_equal(a.table_torque, b.table_torque)
+    np.testing.assert_array_equal(a.wob, [30e3, 30e3, 30e3, 20e3, 20e3])
+
+
+def test_live_result_refuses_files_that_are_not_rig_results(tmp_path):
+    np.savez(tmp_path / "other.npz", t_ns=np.arange(3))
+    with pytest.raises(NodeFailed, match=r"other\.npz: not a rig result \(no position"):
+        LiveResult.load_npz(tmp_path / "other.npz")
+    live = LiveResult(0.0)
+    live.on_sample(0, ("a", "b"), [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], wall_s=0.0)
+    with pytest.raises(NodeFailed, match="has 3 joints, the run 2"):
+        live.on_sample(1, ("a", "b", "c"), [0.0] * 3, [0.0] * 3, [0.0] * 3, wall_s=0.0)

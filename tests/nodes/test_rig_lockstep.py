@@ -4,6 +4,7 @@ reproduces the offline simulator in sampled mode, float for float."""
 from __future__ import annotations
 
 import importlib.util
+import json
 import subprocess
 import sys
 from dataclasses import replace
@@ -80,11 +81,15 @@ def test_fig3_shortened_equals_offline_sampled(h, tmp_path):
 def test_wob_steps_equal_offline_sampled(h, tmp_path):
     path = tmp_path / "wob.yaml"
     path.write_text(WOB_SCENARIO)
-    cp, live = run_rig(h, tmp_path, str(path), "-q")
+    cp, live = run_rig(h, tmp_path, str(path), "-q", "--plant-args", "--stats stats.json")
     r = offline(str(path))
     assert_same(live, r)
     assert set(r.wob) == {30e3, 20e3, 12e3}
     assert "WOB -> 20000 N" in cp.stderr
+    # the launcher is on the round trip only where it has something to play: the plant held
+    # for its ack at t = 0 and before the switch at 10 s and the steps at 20 s and 30 s
+    stats = json.loads((tmp_path / "stats.json").read_text())
+    assert stats["lockstep_holds"] == 4 and stats["missed_commands"] == 0
 
 
 def test_fine_physics_step_equals_offline_sampled(h, tmp_path):
