@@ -149,9 +149,6 @@ class Procs:
         return self.start(name, [sys.executable, "-m", VIEW_MODULES[name], "--namespace",
                                  namespace, "--backend", backend, "--port", str(port)])
 
-    def started(self, name: str) -> bool:
-        return name in self.procs
-
     def running(self, name: str) -> bool:
         return name in self.procs and self.procs[name].poll() is None
 

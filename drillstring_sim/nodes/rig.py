@@ -352,13 +352,14 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
                 bar.update_to(ns_to_s(launcher.t_ns))
             if procs.failed_early(exclude="plant"):
                 break
-        while transport.spin_once(0.1):  # what is still queued, the last command included
-            launcher.service()
+        if not procs.running("plant"):  # (a plant still running sends on: stop it first)
+            while transport.spin_once(0.1):  # what is still queued, the last command included
+                launcher.service()
         bar.close()
         ok = procs.stop_all()
         live = launcher.live
         if lockstep:  # the plant's record of the run (written as it stopped)
-            live = _plant_record(plant_result, log, started=procs.started("plant"))
+            live = _plant_record(plant_result, log, ran=launcher.t_ns >= 0)
     finally:
         bar.close()
         procs.kill_all()
@@ -391,13 +392,13 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
     return 0 if ok else EXIT_FAILED
 
 
-def _plant_record(path: Path, log: logging.Logger, started: bool) -> LiveResult:
-    """The lockstep plant's record of the run; empty (and said so, if the plant ran) when it
-    wrote none."""
+def _plant_record(path: Path, log: logging.Logger, ran: bool) -> LiveResult:
+    """The lockstep plant's record of the run; empty (and said so, if the plant ``ran``: we
+    heard of a sample) when it wrote none."""
     try:
         return LiveResult.load_npz(path)
     except (OSError, ValueError, NodeFailed) as e:
-        if started:
+        if ran:
             log.warning("no record of the run from the plant (%s)", e)
         return LiveResult(0.0)
 
