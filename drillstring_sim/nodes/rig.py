@@ -74,6 +74,9 @@ NODE = "drillstring_rig"
 DEFAULT_SCENARIO = "fig3_pd"
 #: Longest wait for the readers of a scenario event (s).
 EVENT_ACK_TIMEOUT_S = 5.0
+#: Longest the launcher blocks in the middleware (s): a Ctrl-C's handler runs only once the
+#: wait returns, and the nodes still starting up must be stopped before they are up.
+SPIN_S = 0.01
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -346,7 +349,7 @@ def _launch(args: argparse.Namespace, sc: Scenario, node: Any, stopper: Stopper,
                      f" x{args.rate:g}" if args.time_mode == "sim" else "",
                      sc.plant.physics_step, sc.plant.publish_period)
         while not stopper.stopped and procs.running("plant"):
-            transport.spin_once(0.2)
+            transport.spin_once(SPIN_S)
             launcher.service()
             if launcher.t_ns >= 0:  # where the run is: the latest node time heard of
                 bar.update_to(ns_to_s(launcher.t_ns))
