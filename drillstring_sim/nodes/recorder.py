@@ -21,7 +21,8 @@ Times (--clock):
         /clock. In a lockstep run the plant sends /clock = t_k, then sample k, and the
         controller's command for sample k is sent before /clock = t_k+1, so all of them get
         log_time t_k. A message is written once a later /clock has arrived, or when no
-        /clock has arrived for 0.1 s (wall), so late deliveries are ordered correctly.
+        /clock has arrived for 0.1 s (wall), so late deliveries are ordered correctly; one
+        that arrives after later messages were written gets the /clock of its arrival.
   wall  log_time is the wall-clock (system, ns since the epoch) receive time.
   auto  (default; sim when the node's use_sim_time parameter is true) sim if a /clock message
         arrives within --clock-wait s of the first

@@ -160,7 +160,14 @@ def test_ros2_bag_play_clock_drives_the_recorder_in_sim_time(domain, tmp_path, p
     lag = np.array([m.log_time_ns for m in js]) - np.array(stamps)
     assert 9.9e9 <= js[0].log_time_ns and js[-1].log_time_ns <= 14.1e9
     assert np.all(np.diff([m.log_time_ns for m in js]) >= 0)
-    assert np.mean(np.abs(lag) <= 20_000_000) >= 0.9 and np.max(np.abs(lag)) <= 300_000_000
+    # ... but for the player's first sample: under load it can reach the recorder only after
+    # the samples played after it (its lag then equals --delay: 1.0 s here, 3.0 s with
+    # --delay 3, seen 1 run in 15 and 3 in 10 with a CPU hog beside), and a sample arriving
+    # after later ones were written is logged at the /clock of its arrival, never before it
+    first = int(np.argmin(stamps))
+    assert lag[first] >= -20_000_000
+    rest = np.delete(lag, first)
+    assert np.mean(np.abs(rest) <= 20_000_000) >= 0.9 and np.max(np.abs(rest)) <= 300_000_000
 
 
 def test_our_tools_take_a_ros2_bag_record_directory(domain, tmp_path, procs):
