@@ -303,7 +303,10 @@ def test_bad_messages_are_counted_and_ignored(rawdds, nodes, h):
     def counted(g):
         for d in reversed(g["diag"]):
             v = diag_values(d)
-            if v["rejected_torque"] == "3" and v["rejected_wob"] == "2":
+            # the undecodable sample is dropped when its dispatch comes, which can be after a
+            # status showing the rejections: wait for the status that shows all three
+            if (v["rejected_torque"] == "3" and v["rejected_wob"] == "2"
+                    and int(v["dropped_samples"]) >= 1):
                 return v
         return None
 
